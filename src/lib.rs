@@ -1,0 +1,7 @@
+//! kinesight: vision-guided robot control in Rust.
+//!
+//! This crate is the application and a facade over the layer crates:
+//! `kinesight::spatial` (SE(3)/SO(3)), `kinesight::robot` (serial chains and their models).
+
+pub use kinesight_robot as robot;
+pub use kinesight_spatial as spatial;
