@@ -1,1 +1,150 @@
-fn main() {}
+//! Set-up and developer commands, run as `cargo xtask <command>` (alias in .cargo/config.toml).
+//!
+//! * `cargo xtask run [-- ARGS]`: installs what the application needs, builds it in release mode
+//!   and runs `kinesight ARGS` (without ARGS: the main job, a demonstration on the shipped robots).
+//! * `cargo xtask test`: installs what the tests need, checks formatting and lints, runs every test.
+//! * `cargo xtask bench`: runs the criterion benches and the peer (Pinocchio) timings.
+//!
+//! Only missing pieces are installed: Debian packages through apt-get (as root, or through sudo),
+//! after checking them with dpkg-query. This crate has no dependencies so that it builds in seconds.
+
+use std::process::{Command, ExitCode};
+
+/// Debian packages the workspace's crates need to build or run (none yet: the robot and spatial
+/// layers are pure Rust; the vision layer will add libopencv-dev, clang and libclang-dev).
+const APT_PACKAGES: &[&str] = &[];
+
+/// The main job: what `cargo xtask run` runs when no arguments are given.
+const MAIN_JOB: &[&[&str]] = &[
+    &["robot", "info", "rx90"],
+    &["robot", "fk", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2"],
+    &["robot", "jacobian", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2", "--frame", "link:3"],
+    &["robot", "ik", "rx90", "--target", "0.2606195106,0.0261491731,0.2141599277,0.05,0.9,0.17"],
+    &["robot", "ik", "panda", "--target", "0.45,0.16,0.97,1.2,1.6,0.5", "--method", "numeric"],
+];
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("run") => run(&args[1..]),
+        Some("test") => test(&args[1..]),
+        Some("bench") => bench(&args[1..]),
+        Some("install") => install(),
+        _ => {
+            eprintln!(
+                "usage: cargo xtask <command>\n\
+                 \n  run [-- ARGS]   build in release mode and run `kinesight ARGS` (default: the main job)\
+                 \n  test [--no-lint] check formatting and lints, run every test\
+                 \n  bench [ARGS]    run the criterion benches (ARGS go to criterion) and the peer timings\
+                 \n  install         install the system packages the workspace needs"
+            );
+            Err("unknown or missing command".into())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+type Result<T = ()> = std::result::Result<T, String>;
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn status(mut command: Command) -> Result {
+    eprintln!("xtask: running {command:?}");
+    let status = command.status().map_err(|e| format!("cannot start {command:?}: {e}"))?;
+    if status.success() { Ok(()) } else { Err(format!("{command:?} failed with {status}")) }
+}
+
+fn install() -> Result {
+    let missing: Vec<&str> =
+        APT_PACKAGES.iter().copied().filter(|p| !apt_installed(p)).collect();
+    if missing.is_empty() {
+        eprintln!("xtask: system packages: nothing to install");
+        return Ok(());
+    }
+    eprintln!("xtask: installing missing Debian packages: {}", missing.join(" "));
+    let root = Command::new("id").arg("-u").output().is_ok_and(|o| o.stdout.starts_with(b"0"));
+    let apt = |args: &[&str]| {
+        let mut c = if root { Command::new("apt-get") } else { Command::new("sudo") };
+        if !root {
+            c.arg("apt-get");
+        }
+        c.args(args).env("DEBIAN_FRONTEND", "noninteractive");
+        c
+    };
+    status(apt(&["update", "-qq"]))?;
+    let mut install = apt(&["install", "-y", "-qq", "--no-install-recommends"]);
+    install.args(&missing);
+    status(install)
+}
+
+fn apt_installed(package: &str) -> bool {
+    Command::new("dpkg-query")
+        .args(["-W", "-f=${Status}", package])
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("install ok installed"))
+}
+
+fn run(args: &[String]) -> Result {
+    install()?;
+    let mut build = cargo();
+    build.args(["build", "--release", "--package", "kinesight"]);
+    status(build)?;
+    let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
+    let binary = std::path::Path::new(&target).join("release").join("kinesight");
+    let args: Vec<String> = args.iter().skip_while(|a| *a == "--").cloned().collect();
+    if !args.is_empty() {
+        let mut c = Command::new(&binary);
+        c.args(&args);
+        return status(c);
+    }
+    for job in MAIN_JOB {
+        println!("\n$ kinesight {}", job.join(" "));
+        let mut c = Command::new(&binary);
+        c.args(*job);
+        status(c)?;
+    }
+    Ok(())
+}
+
+fn test(args: &[String]) -> Result {
+    install()?;
+    let lint = !args.iter().any(|a| a == "--no-lint");
+    if lint {
+        let mut fmt = cargo();
+        fmt.args(["fmt", "--all", "--check"]);
+        status(fmt)?;
+        let mut clippy = cargo();
+        clippy.args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]);
+        status(clippy)?;
+    }
+    // Unit, integration and end-to-end tests, plus each bench run once in test mode so that
+    // benches cannot rot; then the documentation examples.
+    let mut tests = cargo();
+    tests.args(["test", "--workspace", "--all-targets"]);
+    status(tests)?;
+    let mut doc = cargo();
+    doc.args(["test", "--workspace", "--doc"]);
+    status(doc)
+}
+
+fn bench(args: &[String]) -> Result {
+    install()?;
+    let mut benches = cargo();
+    benches.args(["bench", "--workspace", "--"]).args(args);
+    status(benches)?;
+    let peer = "crates/robot/benches/peer/run.sh";
+    if std::path::Path::new(peer).exists() {
+        let mut c = Command::new("bash");
+        c.arg(peer);
+        status(c)?;
+    }
+    Ok(())
+}
