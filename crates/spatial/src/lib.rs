@@ -16,6 +16,7 @@
 //! * [`se3`]: the SE(3) exponential and logarithm in ViSP's camera-update convention, twist
 //!   integration, pose vectors and pose errors.
 //! * [`transform`]: twist and wrench transforms [6.6].
+//! * [`trig`]: a fast `sin_cos` for the recursions of the robot models.
 
 #![warn(missing_docs)]
 
@@ -26,6 +27,7 @@ pub mod se3;
 pub mod so3;
 pub mod theta_u;
 pub mod transform;
+pub mod trig;
 
 pub use se3::{
     exp_se3, integrate_twist, log_se3, pose_error, pose_from_translation_theta_u, pose_from_vector,
@@ -33,6 +35,7 @@ pub use se3::{
 };
 pub use so3::{exp_so3, log_so3, skew, unskew};
 pub use theta_u::{l_omega, l_omega_inverse, rotation_from_theta_u, theta_u};
+pub use trig::sin_cos;
 pub use transform::{twist_transform, twist_transform_inverse, wrench_transform};
 
 /// A rigid transform, SE(3), with its rotation stored as a 3x3 matrix.
