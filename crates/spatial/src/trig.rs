@@ -5,17 +5,17 @@
 /// `(sin x, cos x)`, within about 1 ulp of the correctly rounded values for |x| < 1e5 (std's
 /// functions beyond that, and for non-finite x).
 #[inline]
+#[allow(clippy::excessive_precision)] // fdlibm's literals, kept as published
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1e5) {
+    if x.is_nan() || x.abs() >= 1e5 {
         return x.sin_cos();
     }
     // Cody-Waite reduction by pi/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_3; the first
     // two have 33 significant bits, so k * part is exact for |k| < 2^20).
-    const TWO_OVER_PI: f64 = 6.366_197_723_675_813_4e-1;
     const PIO2_1: f64 = 1.570_796_326_734_125_6;
     const PIO2_2: f64 = 6.077_100_506_303_965_98e-11;
     const PIO2_3: f64 = 2.022_266_248_711_166_46e-21;
-    let k = (x * TWO_OVER_PI).round();
+    let k = (x * std::f64::consts::FRAC_2_PI).round();
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let z = r * r;
     // fdlibm __kernel_sin and __kernel_cos on |r| <= pi/4.
