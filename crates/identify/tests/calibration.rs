@@ -31,10 +31,7 @@ fn rx90() -> Robot {
         Vector3::new(0.04, -0.03, 0.16),
         Vector3::new(0.31, 0.12, -0.23),
     );
-    description::load("rx90")
-        .unwrap()
-        .with_base(base)
-        .with_tool(tool)
+    description::load("rx90").unwrap().with_base(base).with_tool(tool)
 }
 
 /// A configuration drawn uniformly within 90% of the joint limits.
@@ -73,10 +70,7 @@ fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 fn names_of(model: &CalibrationModel, indices: &[usize]) -> BTreeSet<String> {
-    indices
-        .iter()
-        .map(|&i| model.parameters()[i].name.clone())
-        .collect()
+    indices.iter().map(|&i| model.parameters()[i].name.clone()).collect()
 }
 
 fn set(names: &[&str]) -> BTreeSet<String> {
@@ -87,10 +81,7 @@ fn set(names: &[&str]) -> BTreeSet<String> {
 fn pose_measurements(robot: &Robot, qs: &[Vec<f64>]) -> Measurements {
     Measurements::Poses(
         qs.iter()
-            .map(|q| PoseMeasurement {
-                q: q.clone(),
-                world_from_tool: robot.tool_pose(q).unwrap(),
-            })
+            .map(|q| PoseMeasurement { q: q.clone(), world_from_tool: robot.tool_pose(q).unwrap() })
             .collect(),
     )
 }
@@ -111,16 +102,8 @@ fn position_measurements(robot: &Robot, qs: &[Vec<f64>]) -> Measurements {
 fn branch_guesses(q: &[f64]) -> Vec<Vec<f64>> {
     let wrist = |q: &[f64]| vec![q[0], q[1], q[2], q[3] + PI, -q[4], q[5] + PI];
     let shoulder = |q: &[f64]| vec![q[0] + PI, PI - q[1], PI - q[2], q[3], q[4], q[5]];
-    let elbow = |q: &[f64]| {
-        vec![
-            q[0],
-            q[1] + 0.9 * (PI / 2.0 - q[1]) * 2.0,
-            -q[2],
-            q[3],
-            q[4],
-            q[5],
-        ]
-    };
+    let elbow =
+        |q: &[f64]| vec![q[0], q[1] + 0.9 * (PI / 2.0 - q[1]) * 2.0, -q[2], q[3], q[4], q[5]];
     let mut v = Vec::new();
     for base in [shoulder(q), elbow(q), elbow(&shoulder(q))] {
         v.push(base.clone());
@@ -134,10 +117,7 @@ fn branch_guesses(q: &[f64]) -> Vec<Vec<f64>> {
 /// IGM branch (numeric solve from a branch guess; the closed-form IGM of crates/robot was still
 /// being written). `count` pairs, q^a random within the limits.
 fn same_pose_pairs(rng: &mut ChaCha8Rng, robot: &Robot, count: usize) -> Vec<ConfigurationPair> {
-    let opts = IgmOptions {
-        tolerance: 1e-13,
-        ..IgmOptions::default()
-    };
+    let opts = IgmOptions { tolerance: 1e-13, ..IgmOptions::default() };
     let mut pairs = Vec::new();
     let mut k = 0;
     while pairs.len() < count {
@@ -157,11 +137,7 @@ fn touch_plane(robot: &Robot, plane: &Plane, q: &mut [f64]) -> bool {
     let n = plane.normal / plane.normal.norm();
     let mut data = robot.kinematics_data();
     for _ in 0..50 {
-        let p = robot
-            .forward_kinematics(q, &mut data)
-            .unwrap()
-            .translation
-            .vector;
+        let p = robot.forward_kinematics(q, &mut data).unwrap().translation.vector;
         let e = plane.offset - n.dot(&p);
         if e.abs() < 1e-14 {
             return true;
@@ -201,10 +177,7 @@ fn plane_points(
 fn test_planes() -> Vec<Plane> {
     let p = |n: [f64; 3], point: [f64; 3]| {
         let n = Vector3::from(n).normalize();
-        Plane {
-            normal: n,
-            offset: n.dot(&Vector3::from(point)),
-        }
+        Plane { normal: n, offset: n.dot(&Vector3::from(point)) }
     };
     vec![
         p([0.1, 0.2, 1.0], [0.6, -0.1, 0.7]),
@@ -224,22 +197,15 @@ fn perturbed(
     let mut xi = model.nominal().clone();
     for &i in identifiable {
         let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
-        let magnitude = if model.parameters()[i].kind.is_angle() {
-            0.1f64.to_radians()
-        } else {
-            1e-3
-        };
+        let magnitude =
+            if model.parameters()[i].kind.is_angle() { 0.1f64.to_radians() } else { 1e-3 };
         xi[i] += sign * magnitude;
     }
     xi
 }
 
 fn max_error(result: &CalibrationResult, truth: &DVector<f64>) -> f64 {
-    result
-        .identified
-        .iter()
-        .map(|&i| (result.parameters[i] - truth[i]).abs())
-        .fold(0.0, f64::max)
+    result.identified.iter().map(|&i| (result.parameters[i] - truth[i]).abs()).fold(0.0, f64::max)
 }
 
 fn print_result(label: &str, r: &CalibrationResult) {
@@ -253,10 +219,7 @@ fn print_result(label: &str, r: &CalibrationResult) {
         r.condition_number,
         r.sigma_rho,
         r.summary.position_rms,
-        r.summary
-            .orientation_rms
-            .map(|o| format!(", orientation {o:.3e} rad"))
-            .unwrap_or_default()
+        r.summary.orientation_rms.map(|o| format!(", orientation {o:.3e} rad")).unwrap_or_default()
     );
 }
 
@@ -277,10 +240,7 @@ fn parameter_set_is_table_1_2() {
     .to_vec();
     assert_eq!(model.names(), expected);
     assert_eq!(model.index_of("d_E"), Some(27));
-    assert_eq!(
-        model.parameters()[model.index_of("beta2").unwrap()].kind,
-        ParameterKind::Beta
-    );
+    assert_eq!(model.parameters()[model.index_of("beta2").unwrap()].kind, ParameterKind::Beta);
     // nominal values: Table 1.1 merged with Z and E
     let xi = model.nominal();
     let at = |name: &str| xi[model.index_of(name).unwrap()];
@@ -290,10 +250,7 @@ fn parameter_set_is_table_1_2() {
     assert!((at("theta6'") - model.nominal_tool().gamma).abs() < 1e-15);
     // the 6-parameter forms rebuild Z and E
     let robot = rx90();
-    for (six, pose) in [
-        (model.nominal_base(), robot.base),
-        (model.nominal_tool(), robot.tool),
-    ] {
+    for (six, pose) in [(model.nominal_base(), robot.base), (model.nominal_tool(), robot.tool)] {
         let back = six.pose();
         assert!((back.to_homogeneous() - pose.to_homogeneous()).norm() < 1e-13);
     }
@@ -399,29 +356,13 @@ fn psi_equals_central_finite_differences_of_the_complete_dgm() {
 /// per [1.45]) with a prismatic joint, generic base and tool.
 fn rpr() -> Robot {
     let rows = [
-        (
-            JointType::Revolute,
-            kinesight_robot::MdhParameters::new(0.3, 0.1, 0.0, 0.2),
-        ),
-        (
-            JointType::Prismatic,
-            kinesight_robot::MdhParameters::new(-PI / 2.0, 0.3, 0.1, 0.0),
-        ),
-        (
-            JointType::Revolute,
-            kinesight_robot::MdhParameters::new(PI / 2.0, 0.05, 0.0, 0.1),
-        ),
+        (JointType::Revolute, kinesight_robot::MdhParameters::new(0.3, 0.1, 0.0, 0.2)),
+        (JointType::Prismatic, kinesight_robot::MdhParameters::new(-PI / 2.0, 0.3, 0.1, 0.0)),
+        (JointType::Revolute, kinesight_robot::MdhParameters::new(PI / 2.0, 0.05, 0.0, 0.1)),
     ];
     let mut robot = Robot::from_mdh("rpr", &rows);
-    for (j, l) in robot
-        .joints_mut()
-        .iter_mut()
-        .zip([(-2.5, 2.5), (0.1, 0.6), (-2.5, 2.5)])
-    {
-        j.limits = Some(kinesight_robot::Limits {
-            lower: l.0,
-            upper: l.1,
-        });
+    for (j, l) in robot.joints_mut().iter_mut().zip([(-2.5, 2.5), (0.1, 0.6), (-2.5, 2.5)]) {
+        j.limits = Some(kinesight_robot::Limits { lower: l.0, upper: l.1 });
     }
     robot
         .with_base(pose_from_translation_theta_u(
@@ -446,9 +387,7 @@ fn unmerged_base_and_prismatic_joints() {
     );
     assert_eq!(
         &model.names()[2..10],
-        &[
-            "alpha_z", "d_z", "theta_z", "r_z", "alpha1", "d1", "theta1", "r1"
-        ]
+        &["alpha_z", "d_z", "theta_z", "r_z", "alpha1", "d1", "theta1", "r1"]
     );
     assert_eq!(model.names()[model.len() - 5], "beta_z");
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -464,9 +403,8 @@ fn unmerged_base_and_prismatic_joints() {
     assert!(worst < 1e-7, "{worst}");
     // at most 4 n_r + 2 n_p + 6 identifiable parameters [EVE 89]: 16 here
     let qs: Vec<Vec<f64>> = (0..40).map(|_| random_q(&mut rng, &robot)).collect();
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &pose_measurements(&robot, &qs))
-        .unwrap();
+    let (w, _) =
+        model.observation_matrix(model.nominal(), &pose_measurements(&robot, &qs)).unwrap();
     let s = select_independent_columns(&w, None, None).unwrap();
     eprintln!(
         "RPR full pose: rank {} (SVD {}), dropped {:?}",
@@ -489,11 +427,7 @@ fn greedy_selection_avoids_the_householder_pitfall() {
     w[(0, 1)] = 1.0;
     w[(1, 2)] = 1.0;
     let r = w.clone().qr().r();
-    assert!(
-        r[(2, 2)].abs() < 1e-15,
-        "plain QR misreports: R_22 = {}",
-        r[(2, 2)]
-    );
+    assert!(r[(2, 2)].abs() < 1e-15, "plain QR misreports: R_22 = {}", r[(2, 2)]);
     let s = select_independent_columns(&w, None, None).unwrap();
     assert_eq!(s.kept, vec![0, 2]);
     assert_eq!(s.dropped, vec![1]);
@@ -519,9 +453,8 @@ fn d6_configurations() -> (Robot, CalibrationModel, Vec<Vec<f64>>) {
 #[test]
 fn d6_full_pose_rank_30() {
     let (robot, model, qs) = d6_configurations();
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &pose_measurements(&robot, &qs))
-        .unwrap();
+    let (w, _) =
+        model.observation_matrix(model.nominal(), &pose_measurements(&robot, &qs)).unwrap();
     let s = select_independent_columns(&w, None, None).unwrap();
     eprintln!(
         "D6 full pose: rank {} (SVD {}), dropped {:?}, tau {:.2e}",
@@ -536,18 +469,14 @@ fn d6_full_pose_rank_30() {
         names_of(&model, &s.dropped),
         set(&["r3", "beta1", "beta2", "beta4", "beta5", "beta6", "beta7"])
     );
-    assert!(
-        s.kept.contains(&model.index_of("beta3").unwrap()),
-        "z2 || z3: beta3 is identifiable"
-    );
+    assert!(s.kept.contains(&model.index_of("beta3").unwrap()), "z2 || z3: beta3 is identifiable");
 }
 
 #[test]
 fn d6_position_only_rank_27() {
     let (robot, model, qs) = d6_configurations();
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &position_measurements(&robot, &qs))
-        .unwrap();
+    let (w, _) =
+        model.observation_matrix(model.nominal(), &position_measurements(&robot, &qs)).unwrap();
     let s = select_independent_columns(&w, None, None).unwrap();
     eprintln!(
         "D6 position only: rank {} (SVD {}), dropped {:?}",
@@ -559,9 +488,7 @@ fn d6_position_only_rank_27() {
     assert_eq!(s.svd_rank, 27);
     assert_eq!(
         names_of(&model, &s.dropped),
-        set(&[
-            "r3", "beta1", "beta2", "beta4", "beta5", "beta6", "beta7", "d_E", "theta_E", "r_E"
-        ])
+        set(&["r3", "beta1", "beta2", "beta4", "beta5", "beta6", "beta7", "d_E", "theta_E", "r_E"])
     );
 }
 
@@ -585,10 +512,7 @@ fn d6_autonomous_pairs_lose_the_base_parameters() {
         );
         assert_eq!(s.rank(), s.svd_rank);
         for b in base {
-            assert!(
-                dropped.contains(b),
-                "{label}: {b} should not be identifiable"
-            );
+            assert!(dropped.contains(b), "{label}: {b} should not be identifiable");
             // their W columns are zero: the base is the same for q^a and q^b
             assert!(w.column(model.index_of(b).unwrap()).amax() < 1e-9);
         }
@@ -596,14 +520,9 @@ fn d6_autonomous_pairs_lose_the_base_parameters() {
     // pitfall P8: independent random pairs (not the same pose) would wrongly make the base
     // identifiable
     let qs: Vec<ConfigurationPair> = (0..40)
-        .map(|_| ConfigurationPair {
-            a: random_q(&mut rng, &robot),
-            b: random_q(&mut rng, &robot),
-        })
+        .map(|_| ConfigurationPair { a: random_q(&mut rng, &robot), b: random_q(&mut rng, &robot) })
         .collect();
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &Measurements::FramePairs(qs))
-        .unwrap();
+    let (w, _) = model.observation_matrix(model.nominal(), &Measurements::FramePairs(qs)).unwrap();
     let s = select_independent_columns(&w, None, None).unwrap();
     assert!(s.kept.contains(&model.index_of("alpha_z").unwrap()));
 }
@@ -625,18 +544,12 @@ fn setup(seed: u64, identifiable_from: impl Fn(&Robot, &[Vec<f64>]) -> Measureme
     let model = CalibrationModel::new(&robot).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let qs: Vec<Vec<f64>> = (0..40).map(|_| random_q(&mut rng, &robot)).collect();
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &identifiable_from(&robot, &qs))
-        .unwrap();
+    let (w, _) =
+        model.observation_matrix(model.nominal(), &identifiable_from(&robot, &qs)).unwrap();
     let kept = select_independent_columns(&w, None, None).unwrap().kept;
     let truth = perturbed(&mut rng, &model, &kept);
     let real = model.to_robot(&truth).unwrap();
-    Setup {
-        robot,
-        model,
-        truth,
-        real,
-    }
+    Setup { robot, model, truth, real }
 }
 
 #[test]
@@ -650,21 +563,12 @@ fn full_pose_calibration_recovers_the_errors_noise_free() {
     for method in [Method::IteratedLeastSquares, Method::LevenbergMarquardt] {
         let mut costs = Vec::new();
         let mut cb = |p: &kinesight_identify::calibration::Progress| costs.push(p.cost);
-        let options = CalibrationOptions {
-            method,
-            ..CalibrationOptions::default()
-        };
+        let options = CalibrationOptions { method, ..CalibrationOptions::default() };
         let r = calibrate(&s.model, &m, &options, Some(&mut cb)).unwrap();
         print_result(&format!("full pose, noise-free, {method:?}"), &r);
         let err = max_error(&r, &s.truth);
-        let before = s
-            .model
-            .residual_summary(s.model.nominal(), &validation)
-            .unwrap();
-        let after = s
-            .model
-            .residual_summary(&r.parameters, &validation)
-            .unwrap();
+        let before = s.model.residual_summary(s.model.nominal(), &validation).unwrap();
+        let after = s.model.residual_summary(&r.parameters, &validation).unwrap();
         eprintln!(
             "  max |xi_hat - xi_true| = {err:.2e}; held-out position rms {:.3e} -> {:.3e} m, orientation rms {:.3e} -> {:.3e} rad; costs {:?}",
             before.position_rms,
@@ -692,10 +596,7 @@ fn position_calibration_recovers_the_errors_noise_free() {
     let qs: Vec<Vec<f64>> = (0..60).map(|_| random_q(&mut rng, &s.robot)).collect();
     let m = position_measurements(&s.real, &qs);
     for method in [Method::IteratedLeastSquares, Method::LevenbergMarquardt] {
-        let options = CalibrationOptions {
-            method,
-            ..CalibrationOptions::default()
-        };
+        let options = CalibrationOptions { method, ..CalibrationOptions::default() };
         let r = calibrate(&s.model, &m, &options, None).unwrap();
         print_result(&format!("position only, noise-free, {method:?}"), &r);
         let err = max_error(&r, &s.truth);
@@ -722,10 +623,7 @@ fn noisy_poses(
                     Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * sigma_p;
                 let e = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * sigma_o;
                 t.rotation = exp_so3(&e) * t.rotation;
-                PoseMeasurement {
-                    q: q.clone(),
-                    world_from_tool: t,
-                }
+                PoseMeasurement { q: q.clone(), world_from_tool: t }
             })
             .collect(),
     )
@@ -751,10 +649,8 @@ fn check_statistics(
         }
     }
     let fraction = within1 as f64 / r.identified.len() as f64;
-    let (smin, smax) = r
-        .std_dev
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+    let (smin, smax) =
+        r.std_dev.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
     eprintln!(
         "  {label}: sigma_rho {:.3e}, std devs {smin:.2e} .. {smax:.2e}, within 1 sigma {within1}/{} ({:.0}%), worst |error|/sigma {:.2} ({})",
         r.sigma_rho,
@@ -763,16 +659,8 @@ fn check_statistics(
         worst.0,
         worst.1
     );
-    assert!(
-        worst.0 < 3.0,
-        "{label}: {} is {:.2} sigma from the truth",
-        worst.1,
-        worst.0
-    );
-    assert!(
-        (0.45..=0.92).contains(&fraction),
-        "{label}: fraction within 1 sigma {fraction}"
-    );
+    assert!(worst.0 < 3.0, "{label}: {} is {:.2} sigma from the truth", worst.1, worst.0);
+    assert!((0.45..=0.92).contains(&fraction), "{label}: fraction within 1 sigma {fraction}");
 }
 
 #[test]
@@ -785,26 +673,13 @@ fn noisy_full_pose_calibration_is_within_three_sigma() {
     let held_out: Vec<Vec<f64>> = (0..30).map(|_| random_q(&mut rng, &s.robot)).collect();
     let validation = pose_measurements(&s.real, &held_out);
     // weights 1/sigma make C_rho = I, as [1.68] assumes
-    let weights = RowWeights {
-        position: 1.0 / sigma_p,
-        orientation: 1.0 / sigma_o,
-    };
+    let weights = RowWeights { position: 1.0 / sigma_p, orientation: 1.0 / sigma_o };
     for method in [Method::IteratedLeastSquares, Method::LevenbergMarquardt] {
-        let options = CalibrationOptions {
-            method,
-            weights,
-            ..CalibrationOptions::default()
-        };
+        let options = CalibrationOptions { method, weights, ..CalibrationOptions::default() };
         let r = calibrate(&s.model, &m, &options, None).unwrap();
         print_result(&format!("full pose, noisy, weighted, {method:?}"), &r);
-        let after = s
-            .model
-            .residual_summary(&r.parameters, &validation)
-            .unwrap();
-        let before = s
-            .model
-            .residual_summary(s.model.nominal(), &validation)
-            .unwrap();
+        let after = s.model.residual_summary(&r.parameters, &validation).unwrap();
+        let before = s.model.residual_summary(s.model.nominal(), &validation).unwrap();
         eprintln!(
             "  held-out (noise-free truth) position rms {:.3e} -> {:.3e} m, orientation rms {:.3e} -> {:.3e} rad",
             before.position_rms,
@@ -825,11 +700,7 @@ fn noisy_full_pose_calibration_is_within_three_sigma() {
     let r = calibrate(&s.model, &m, &CalibrationOptions::default(), None).unwrap();
     print_result("full pose, noisy, unweighted", &r);
     let pooled = ((3.0 * sigma_p * sigma_p + 3.0 * sigma_o * sigma_o) / 6.0).sqrt();
-    assert!(
-        (r.sigma_rho / pooled - 1.0).abs() < 0.15,
-        "{} vs {pooled}",
-        r.sigma_rho
-    );
+    assert!((r.sigma_rho / pooled - 1.0).abs() < 0.15, "{} vs {pooled}", r.sigma_rho);
 }
 
 #[test]
@@ -850,11 +721,7 @@ fn noisy_position_calibration_is_within_three_sigma() {
     );
     let r = calibrate(&s.model, &m, &CalibrationOptions::default(), None).unwrap();
     print_result("position only, noisy", &r);
-    assert!(
-        (r.sigma_rho / sigma_p - 1.0).abs() < 0.15,
-        "sigma_rho {}",
-        r.sigma_rho
-    );
+    assert!((r.sigma_rho / sigma_p - 1.0).abs() < 0.15, "sigma_rho {}", r.sigma_rho);
     check_statistics("position", &r, &s.truth, &s.model);
 }
 
@@ -867,15 +734,10 @@ fn autonomous_calibration_recovers_its_identifiable_subset() {
     let nominal_pairs = same_pose_pairs(&mut rng, &robot, 40);
     for frames in [true, false] {
         let wrap = |p: Vec<ConfigurationPair>| {
-            if frames {
-                Measurements::FramePairs(p)
-            } else {
-                Measurements::PointPairs(p)
-            }
+            if frames { Measurements::FramePairs(p) } else { Measurements::PointPairs(p) }
         };
-        let (w, _) = model
-            .observation_matrix(model.nominal(), &wrap(nominal_pairs.clone()))
-            .unwrap();
+        let (w, _) =
+            model.observation_matrix(model.nominal(), &wrap(nominal_pairs.clone())).unwrap();
         let kept = select_independent_columns(&w, None, None).unwrap().kept;
         let truth = perturbed(&mut rng, &model, &kept);
         let real = model.to_robot(&truth).unwrap();
@@ -914,10 +776,7 @@ fn plane_calibration_recovers_its_identifiable_subset() {
         let (w, _) = model
             .observation_matrix(
                 model.nominal(),
-                &Measurements::PlanePoints {
-                    planes: planes[..k].to_vec(),
-                    points: pts,
-                },
+                &Measurements::PlanePoints { planes: planes[..k].to_vec(), points: pts },
             )
             .unwrap();
         let s = select_independent_columns(&w, None, None).unwrap();
@@ -935,13 +794,8 @@ fn plane_calibration_recovers_its_identifiable_subset() {
 
     // calibration with 4 known planes
     let pts = plane_points(&mut rng, &robot, &planes, 40);
-    let nominal_m = Measurements::PlanePoints {
-        planes: planes.clone(),
-        points: pts,
-    };
-    let (w, _) = model
-        .observation_matrix(model.nominal(), &nominal_m)
-        .unwrap();
+    let nominal_m = Measurements::PlanePoints { planes: planes.clone(), points: pts };
+    let (w, _) = model.observation_matrix(model.nominal(), &nominal_m).unwrap();
     let kept = select_independent_columns(&w, None, None).unwrap().kept;
     let truth = perturbed(&mut rng, &model, &kept);
     let real = model.to_robot(&truth).unwrap();
@@ -962,10 +816,7 @@ fn plane_calibration_recovers_its_identifiable_subset() {
     let (w, _) = model
         .observation_matrix(
             model.nominal(),
-            &Measurements::PlaneDifferences {
-                normals: normals.clone(),
-                points: pts,
-            },
+            &Measurements::PlaneDifferences { normals: normals.clone(), points: pts },
         )
         .unwrap();
     let sel = select_independent_columns(&w, None, None).unwrap();
@@ -1013,15 +864,9 @@ fn compensation_reduces_the_pose_error() {
         let q_true = well_conditioned_q(&mut rng, &s.robot);
         let desired = s.real.tool_pose(&q_true).unwrap();
         // the current configuration: near the target's
-        let q0: Vec<f64> = q_true
-            .iter()
-            .map(|v| v + rng.random_range(-0.1..0.1))
-            .collect();
+        let q0: Vec<f64> = q_true.iter().map(|v| v + rng.random_range(-0.1..0.1)).collect();
         for k in 1..=3 {
-            let options = CompensationOptions {
-                corrections: k,
-                ..Default::default()
-            };
+            let options = CompensationOptions { corrections: k, ..Default::default() };
             let c = compensate(&s.robot, &s.real, &desired, &q0, &options).unwrap();
             // the nominal IGM solves the nominal robot exactly
             let nominal_pose = s.robot.tool_pose(&c.nominal_q).unwrap();
@@ -1030,10 +875,8 @@ fn compensation_reduces_the_pose_error() {
                 c.error_before.fixed_rows::<3>(0).norm(),
                 c.error_before.fixed_rows::<3>(3).norm(),
             );
-            let (p, o) = (
-                c.error_after.fixed_rows::<3>(0).norm(),
-                c.error_after.fixed_rows::<3>(3).norm(),
-            );
+            let (p, o) =
+                (c.error_after.fixed_rows::<3>(0).norm(), c.error_after.fixed_rows::<3>(3).norm());
             if k == 1 {
                 max_p[0] = max_p[0].max(p0);
                 max_o[0] = max_o[0].max(o0);
@@ -1044,10 +887,8 @@ fn compensation_reduces_the_pose_error() {
             sum_p[k] += p * p;
         }
     }
-    let rms: Vec<String> = sum_p
-        .iter()
-        .map(|v| format!("{:.2e}", (v / count as f64).sqrt()))
-        .collect();
+    let rms: Vec<String> =
+        sum_p.iter().map(|v| format!("{:.2e}", (v / count as f64).sqrt())).collect();
     eprintln!(
         "compensation over {count} poses (0, 1, 2, 3 corrections): max position error {:?} m, rms {rms:?} m, max orientation error {:?} rad",
         max_p.map(|v| format!("{v:.2e}")),
@@ -1094,13 +935,8 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(matches!(e, CalibrationError::TooFewEquations { .. }), "{e}");
     assert!(e.to_string().contains("too few equations"), "{e}");
     // empty
-    let e = calibrate(
-        &model,
-        &Measurements::Poses(vec![]),
-        &CalibrationOptions::default(),
-        None,
-    )
-    .unwrap_err();
+    let e = calibrate(&model, &Measurements::Poses(vec![]), &CalibrationOptions::default(), None)
+        .unwrap_err();
     assert!(matches!(e, CalibrationError::TooFewEquations { .. }), "{e}");
     // wrong joint-vector length
     let bad = Measurements::Poses(vec![PoseMeasurement {
@@ -1108,17 +944,12 @@ fn bad_input_is_an_error_not_a_panic() {
         world_from_tool: Pose::identity(),
     }]);
     let e = calibrate(&model, &bad, &CalibrationOptions::default(), None).unwrap_err();
-    assert!(
-        e.to_string().contains("measurement 0") && e.to_string().contains("expected 6"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("measurement 0") && e.to_string().contains("expected 6"), "{e}");
     // NaN joint value and NaN measurement
     let mut qn = q.clone();
     qn[2] = f64::NAN;
-    let bad = Measurements::Positions(vec![PositionMeasurement {
-        q: qn,
-        position: Vector3::zeros(),
-    }]);
+    let bad =
+        Measurements::Positions(vec![PositionMeasurement { q: qn, position: Vector3::zeros() }]);
     assert!(calibrate(&model, &bad, &CalibrationOptions::default(), None).is_err());
     let bad = Measurements::Positions(vec![PositionMeasurement {
         q: q.clone(),
@@ -1133,30 +964,18 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(e.to_string().contains("d_z"), "{e}");
     assert!(matches!(
         model.to_robot(&DVector::zeros(3)),
-        Err(CalibrationError::ParameterCount {
-            expected: 37,
-            got: 3
-        })
+        Err(CalibrationError::ParameterCount { expected: 37, got: 3 })
     ));
-    let options = CalibrationOptions {
-        initial: Some(DVector::zeros(36)),
-        ..Default::default()
-    };
+    let options = CalibrationOptions { initial: Some(DVector::zeros(36)), ..Default::default() };
     assert!(calibrate(&model, &one, &options, None).is_err());
     // bad plane index and zero normal
     let bad = Measurements::PlanePoints {
         planes: vec![Plane::from_normalised(0.0, 0.0, -1.0)],
-        points: vec![PlanePoint {
-            plane: 3,
-            q: q.clone(),
-        }],
+        points: vec![PlanePoint { plane: 3, q: q.clone() }],
     };
     let e = calibrate(&model, &bad, &CalibrationOptions::default(), None).unwrap_err();
     assert!(e.to_string().contains("plane index 3"), "{e}");
-    let bad = Measurements::PlaneDifferences {
-        normals: vec![Vector3::zeros()],
-        points: vec![],
-    };
+    let bad = Measurements::PlaneDifferences { normals: vec![Vector3::zeros()], points: vec![] };
     assert!(calibrate(&model, &bad, &CalibrationOptions::default(), None).is_err());
     // explicit non-identifiable parameters give a rank error
     let qs: Vec<Vec<f64>> = {
@@ -1171,17 +990,7 @@ fn bad_input_is_an_error_not_a_panic() {
         ..Default::default()
     };
     let e = calibrate(&model, &m, &options, None).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            CalibrationError::RankDeficient {
-                rank: 1,
-                columns: 2,
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert!(matches!(e, CalibrationError::RankDeficient { rank: 1, columns: 2, .. }), "{e}");
     let options = CalibrationOptions {
         parameters: ParameterChoice::Indices(vec![r2, r2]),
         ..Default::default()
@@ -1192,26 +1001,14 @@ fn bad_input_is_an_error_not_a_panic() {
     ));
     // bad options
     let options = CalibrationOptions {
-        weights: RowWeights {
-            position: f64::NAN,
-            orientation: 1.0,
-        },
+        weights: RowWeights { position: f64::NAN, orientation: 1.0 },
         ..Default::default()
     };
-    assert!(matches!(
-        calibrate(&model, &m, &options, None),
-        Err(CalibrationError::Option { .. })
-    ));
+    assert!(matches!(calibrate(&model, &m, &options, None), Err(CalibrationError::Option { .. })));
     // a robot without MDH parameters
     let urdf_like = Robot::new(
         "x",
-        vec![Joint::from_placement(
-            "j",
-            JointType::Revolute,
-            Pose::identity(),
-            0.0,
-            0.0,
-        )],
+        vec![Joint::from_placement("j", JointType::Revolute, Pose::identity(), 0.0, 0.0)],
     );
     let e = CalibrationModel::new(&urdf_like).unwrap_err();
     assert!(e.to_string().contains("Khalil-Kleinfinger"), "{e}");

@@ -22,13 +22,17 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("{name}/forward_kinematics"), |b| {
             b.iter(|| {
                 i = (i + 1) % qs.len();
-                black_box(robot.forward_kinematics(black_box(&qs[i]), &mut data).unwrap().translation.x)
+                black_box(
+                    robot.forward_kinematics(black_box(&qs[i]), &mut data).unwrap().translation.x,
+                )
             })
         });
         c.bench_function(&format!("{name}/base_jacobian"), |b| {
             b.iter(|| {
                 i = (i + 1) % qs.len();
-                black_box(robot.jacobian(black_box(&qs[i]), &mut data, Frame::Base).unwrap()[(0, 0)])
+                black_box(
+                    robot.jacobian(black_box(&qs[i]), &mut data, Frame::Base).unwrap()[(0, 0)],
+                )
             })
         });
     }

@@ -34,7 +34,10 @@ use kinesight_spatial::Pose;
 use nalgebra::{DMatrix, DVector, Rotation3, Translation3, Vector3};
 use serde::Deserialize;
 
-use crate::{DhParameters, EncoderMap, Joint, JointType, MdhParameters, Robot, RobotError};
+use crate::{
+    DhParameters, EncoderMap, Joint, JointDrive, JointType, LinkInertia, MdhParameters, Robot,
+    RobotError,
+};
 
 /// The robots shipped in `calib/robots/`, by name: (name, TOML text).
 pub const SHIPPED: &[(&str, &str)] = &[
@@ -80,10 +83,8 @@ pub fn from_toml_str(text: &str, path: &Path) -> Result<Robot, RobotError> {
 }
 
 fn parse(text: &str, path: &Path) -> Result<RobotFile, RobotError> {
-    let deserializer = toml::Deserializer::parse(text).map_err(|e| RobotError::Parse {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let deserializer = toml::Deserializer::parse(text)
+        .map_err(|e| RobotError::Parse { path: path.to_path_buf(), message: e.to_string() })?;
     serde_path_to_error::deserialize(deserializer).map_err(|e| {
         let field = e.path().to_string();
         let message = e.into_inner().to_string();
@@ -116,9 +117,9 @@ impl<'de> Deserialize<'de> for Number {
                 Ok(Number(v as f64))
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Number, E> {
-                parse_number(v).map(Number).ok_or_else(|| {
-                    E::invalid_value(serde::de::Unexpected::Str(v), &self)
-                })
+                parse_number(v)
+                    .map(Number)
+                    .ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(v), &self))
             }
         }
         deserializer.deserialize_any(Visitor)
@@ -167,6 +168,9 @@ struct RobotFile {
     joints: Vec<JointEntry>,
     #[serde(default)]
     encoder: Option<EncoderEntry>,
+    /// Gravity in the world frame (default [0, 0, -9.81]).
+    #[serde(default)]
+    gravity: Option<[Number; 3]>,
 }
 
 #[derive(Debug, Default, Deserialize, Clone, Copy, PartialEq)]
@@ -234,6 +238,75 @@ struct JointEntry {
     r: Option<Number>,
     #[serde(default)]
     limits: Option<[Number; 2]>,
+    #[serde(default)]
+    inertia: Option<InertiaEntry>,
+    #[serde(default)]
+    drive: Option<DriveEntry>,
+}
+
+/// Link inertial parameters: Khalil's ten standard parameters about O_j in R_j, or the mass,
+/// centre of mass and inertia about the centre of mass in the description's link frame (the DH
+/// frame for `convention = "dh"`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InertiaEntry {
+    #[serde(default)]
+    xx: Option<Number>,
+    #[serde(default)]
+    xy: Option<Number>,
+    #[serde(default)]
+    xz: Option<Number>,
+    #[serde(default)]
+    yy: Option<Number>,
+    #[serde(default)]
+    yz: Option<Number>,
+    #[serde(default)]
+    zz: Option<Number>,
+    #[serde(default)]
+    mx: Option<Number>,
+    #[serde(default)]
+    my: Option<Number>,
+    #[serde(default)]
+    mz: Option<Number>,
+    #[serde(default)]
+    m: Option<Number>,
+    #[serde(default)]
+    mass: Option<Number>,
+    #[serde(default)]
+    com: Option<[Number; 3]>,
+    /// Tensor entries about the centre of mass, in the order [xx, yy, zz, xy, yz, xz].
+    #[serde(default)]
+    inertia_com: Option<[Number; 6]>,
+}
+
+/// Joint drive: joint-side values (Khalil) or motor-side ones (Corke's Jm, B, Tc with G).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DriveEntry {
+    #[serde(default)]
+    ia: Option<Number>,
+    #[serde(default)]
+    fs: Option<Coulomb>,
+    #[serde(default)]
+    fv: Option<Number>,
+    #[serde(default)]
+    offset: Option<Number>,
+    #[serde(default)]
+    gear_ratio: Option<Number>,
+    #[serde(default)]
+    motor_inertia: Option<Number>,
+    #[serde(default)]
+    motor_viscous: Option<Number>,
+    #[serde(default)]
+    motor_coulomb: Option<[Number; 2]>,
+}
+
+/// Coulomb friction: one level (symmetric) or `[at positive velocity, at negative velocity]`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum Coulomb {
+    Symmetric(Number),
+    Asymmetric([Number; 2]),
 }
 
 #[derive(Debug, Deserialize)]
@@ -400,7 +473,15 @@ fn build(file: RobotFile, path: &Path) -> Result<Robot, RobotError> {
         };
         let Some(joint_type) = kind else {
             if entry.limits.is_some() {
-                return Err(fields.error(format!("joints[{i}].limits"), "a fixed frame has no limits"));
+                return Err(
+                    fields.error(format!("joints[{i}].limits"), "a fixed frame has no limits")
+                );
+            }
+            if entry.inertia.is_some() || entry.drive.is_some() {
+                return Err(fields.error(
+                    format!("joints[{i}]"),
+                    "a fixed frame carries no inertia or drive: give them to the moving link it is fixed to",
+                ));
             }
             // sigma = 2: a fixed frame, folded into what follows.
             let fixed = mdh.placement()
@@ -427,6 +508,14 @@ fn build(file: RobotFile, path: &Path) -> Result<Robot, RobotError> {
             }
             joint = joint.with_limits(lo, hi);
         }
+        if let Some(inertia) = &entry.inertia {
+            // The DH link frame j is this frame times Rot(x, alpha_j) Trans(x, a_j).
+            let (alpha, a) = if c == Convention::Dh { dh_tail } else { (0.0, 0.0) };
+            joint.inertia = link_inertia(&fields, i, inertia, alpha, a)?;
+        }
+        if let Some(drive) = &entry.drive {
+            joint.drive = joint_drive(&fields, i, drive)?;
+        }
         joints.push(joint);
     }
     if joints.is_empty() {
@@ -440,7 +529,137 @@ fn build(file: RobotFile, path: &Path) -> Result<Robot, RobotError> {
     if let Some(enc) = &file.encoder {
         robot.encoder = Some(encoder(&fields, enc, n)?);
     }
+    if let Some(g) = &file.gravity {
+        for (k, v) in g.iter().enumerate() {
+            robot.gravity[k] = fields.finite(|| format!("gravity[{k}]"), *v)?;
+        }
+    }
     Ok(robot)
+}
+
+fn link_inertia(
+    fields: &Fields,
+    i: usize,
+    entry: &InertiaEntry,
+    dh_alpha: f64,
+    dh_a: f64,
+) -> Result<LinkInertia, RobotError> {
+    let name = |f: &str| format!("joints[{i}].inertia.{f}");
+    let num = |f: &str, v: Number| fields.finite(|| name(f), v);
+    let khalil = [
+        ("xx", entry.xx),
+        ("xy", entry.xy),
+        ("xz", entry.xz),
+        ("yy", entry.yy),
+        ("yz", entry.yz),
+        ("zz", entry.zz),
+        ("mx", entry.mx),
+        ("my", entry.my),
+        ("mz", entry.mz),
+        ("m", entry.m),
+    ];
+    let any_khalil = khalil.iter().any(|(_, v)| v.is_some());
+    let any_com = entry.mass.is_some() || entry.com.is_some() || entry.inertia_com.is_some();
+    let inertia = match (any_khalil, any_com) {
+        (true, true) => {
+            return Err(fields.error(
+                format!("joints[{i}].inertia"),
+                "give Khalil's parameters (xx .. m) or mass/com/inertia_com, not both",
+            ));
+        }
+        (false, false) => return Ok(LinkInertia::default()),
+        (true, false) => {
+            let mut k = [0.0; 10];
+            for (slot, (f, v)) in k.iter_mut().zip(khalil) {
+                *slot = match v {
+                    Some(v) => num(f, v)?,
+                    None => 0.0,
+                };
+            }
+            LinkInertia::from_array(&k)
+        }
+        (false, true) => {
+            let mass = match entry.mass {
+                Some(m) => num("mass", m)?,
+                None => {
+                    return Err(fields.error(name("mass"), "missing (com and inertia_com need it)"));
+                }
+            };
+            let mut com = Vector3::zeros();
+            if let Some(c) = &entry.com {
+                for (k, v) in c.iter().enumerate() {
+                    com[k] = num(&format!("com[{k}]"), *v)?;
+                }
+            }
+            let mut t = [0.0; 6];
+            if let Some(values) = &entry.inertia_com {
+                for (k, v) in values.iter().enumerate() {
+                    t[k] = num(&format!("inertia_com[{k}]"), *v)?;
+                }
+            }
+            let tensor =
+                nalgebra::Matrix3::new(t[0], t[3], t[5], t[3], t[1], t[4], t[5], t[4], t[2]);
+            LinkInertia::from_mass_com(mass, com, tensor)
+        }
+    };
+    if inertia.m < 0.0 {
+        return Err(fields.error(name("m"), format!("a mass cannot be negative ({})", inertia.m)));
+    }
+    if dh_alpha == 0.0 && dh_a == 0.0 {
+        return Ok(inertia);
+    }
+    let rotation = Rotation3::from_axis_angle(&Vector3::x_axis(), dh_alpha);
+    Ok(inertia.transformed(rotation.matrix(), &Vector3::new(dh_a, 0.0, 0.0)))
+}
+
+fn joint_drive(fields: &Fields, i: usize, entry: &DriveEntry) -> Result<JointDrive, RobotError> {
+    let name = |f: &str| format!("joints[{i}].drive.{f}");
+    let num = |f: &str, v: Option<Number>| -> Result<Option<f64>, RobotError> {
+        v.map(|v| fields.finite(|| name(f), v)).transpose()
+    };
+    let both = |a: &str, b: &str| {
+        fields.error(format!("joints[{i}].drive"), format!("give `{a}` or `{b}`, not both"))
+    };
+    let gear = num("gear_ratio", entry.gear_ratio)?.unwrap_or(1.0);
+    if gear == 0.0 {
+        return Err(fields.error(name("gear_ratio"), "cannot be zero"));
+    }
+    let mut drive = JointDrive::khalil(0.0, 0.0, 0.0);
+    drive.gear_ratio = gear;
+    drive.ia = match (num("ia", entry.ia)?, num("motor_inertia", entry.motor_inertia)?) {
+        (Some(_), Some(_)) => return Err(both("ia", "motor_inertia")),
+        (Some(ia), None) => ia,
+        (None, Some(jm)) => gear * gear * jm,
+        (None, None) => 0.0,
+    };
+    drive.viscous = match (num("fv", entry.fv)?, num("motor_viscous", entry.motor_viscous)?) {
+        (Some(_), Some(_)) => return Err(both("fv", "motor_viscous")),
+        (Some(fv), None) => fv,
+        (None, Some(b)) => gear * gear * b,
+        (None, None) => 0.0,
+    };
+    let (positive, negative) = match (&entry.fs, &entry.motor_coulomb) {
+        (Some(_), Some(_)) => return Err(both("fs", "motor_coulomb")),
+        (Some(Coulomb::Symmetric(fs)), None) => {
+            let fs = fields.finite(|| name("fs"), *fs)?;
+            (fs, -fs)
+        }
+        (Some(Coulomb::Asymmetric([p, n])), None) => {
+            (fields.finite(|| name("fs[0]"), *p)?, fields.finite(|| name("fs[1]"), *n)?)
+        }
+        (None, Some([p, n])) => (
+            gear.abs() * fields.finite(|| name("motor_coulomb[0]"), *p)?,
+            gear.abs() * fields.finite(|| name("motor_coulomb[1]"), *n)?,
+        ),
+        (None, None) => (0.0, 0.0),
+    };
+    drive.coulomb_positive = positive;
+    drive.coulomb_negative = negative;
+    drive.offset = num("offset", entry.offset)?.unwrap_or(0.0);
+    if drive.ia < 0.0 {
+        return Err(fields.error(name("ia"), "a rotor inertia cannot be negative"));
+    }
+    Ok(drive)
 }
 
 fn joint_kind(
@@ -481,10 +700,8 @@ fn joint_kind(
 
 fn encoder(fields: &Fields, entry: &EncoderEntry, n: usize) -> Result<EncoderMap, RobotError> {
     if entry.q0.len() != n {
-        return Err(fields.error(
-            "encoder.q0",
-            format!("has {} values for {n} moving joints", entry.q0.len()),
-        ));
+        return Err(fields
+            .error("encoder.q0", format!("has {} values for {n} moving joints", entry.q0.len())));
     }
     let q0 = DVector::from_iterator(n, entry.q0.iter().map(|v| v.0));
     let kc = match (&entry.kc, &entry.gains) {
@@ -492,7 +709,9 @@ fn encoder(fields: &Fields, entry: &EncoderEntry, n: usize) -> Result<EncoderMap
         (None, None) => DMatrix::identity(n, n),
         (None, Some(g)) => {
             if g.len() != n {
-                return Err(fields.error("encoder.gains", format!("has {} values for {n} joints", g.len())));
+                return Err(
+                    fields.error("encoder.gains", format!("has {} values for {n} joints", g.len()))
+                );
             }
             DMatrix::from_diagonal(&DVector::from_iterator(n, g.iter().map(|v| v.0)))
         }
@@ -509,7 +728,9 @@ fn encoder(fields: &Fields, entry: &EncoderEntry, n: usize) -> Result<EncoderMap
         }
     }
     if kc.clone().lu().determinant().abs() < 1e-12 {
-        return Err(fields.error("encoder.kc", "is singular: encoder values could not be recovered"));
+        return Err(
+            fields.error("encoder.kc", "is singular: encoder values could not be recovered")
+        );
     }
     Ok(EncoderMap { kc, q0 })
 }

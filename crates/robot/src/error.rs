@@ -75,8 +75,13 @@ pub enum RobotError {
     /// A target pose outside the workspace.
     #[error("target unreachable: {0}")]
     Unreachable(String),
+    /// A matrix that must be inverted is singular (or too close to singular).
+    #[error("singular matrix: {0}")]
+    Singular(String),
     /// An iterative solver that did not reach its tolerance.
-    #[error("inverse geometric model did not converge: residual {residual:.3e} after {iterations} iterations ({reason})")]
+    #[error(
+        "inverse geometric model did not converge: residual {residual:.3e} after {iterations} iterations ({reason})"
+    )]
     NotConverged {
         /// The final error norm (position in m and orientation in rad, stacked).
         residual: f64,

@@ -58,7 +58,7 @@ impl Robot {
             }
             // motion: Rot(z, theta) Trans(z, r)  [1.3]
             let (theta, r) = joint.theta_r(qj);
-            let (s, c) = theta.sin_cos();
+            let (s, c) = kinesight_spatial::sin_cos(theta);
             let x = rotation.column(0).into_owned();
             let y = rotation.column(1).into_owned();
             rotation.set_column(0, &(x * c + y * s));

@@ -11,16 +11,20 @@
 
 pub mod description;
 pub mod dexterity;
+pub mod dynamics;
 mod error;
 pub mod geometry;
 pub mod igm;
 pub mod ik;
 pub mod ikm;
+mod inertia;
 pub mod jacobian;
 mod model;
 pub mod urdf;
 
+pub use dynamics::{DynamicsData, DynamicsOptions};
 pub use error::RobotError;
 pub use geometry::KinematicsData;
+pub use inertia::{JointDrive, LinkInertia};
 pub use jacobian::Frame;
 pub use model::{DhParameters, EncoderMap, Joint, JointType, Limits, MdhParameters, Robot};

@@ -5,6 +5,7 @@ use kinesight_spatial::Pose;
 use nalgebra::{DMatrix, DVector, Rotation3, Translation3, Vector3};
 
 use crate::RobotError;
+use crate::inertia::{JointDrive, LinkInertia};
 
 /// The type of a joint: `sigma = 0` revolute, `sigma = 1` prismatic ([1.2]).
 /// (Fixed frames, `sigma = 2`, are folded into the next joint's placement when a chain is built.)
@@ -124,6 +125,10 @@ pub struct Joint {
     pub limits: Option<Limits>,
     /// The Khalil-Kleinfinger parameters, when the joint was described by them.
     pub mdh: Option<MdhParameters>,
+    /// The standard inertial parameters of link j, in R_j about O_j (zero when not described).
+    pub inertia: LinkInertia,
+    /// Rotor inertia, friction and gear ratio of joint j (zero friction when not described).
+    pub drive: JointDrive,
 }
 
 impl Joint {
@@ -158,6 +163,8 @@ impl Joint {
             r,
             limits: None,
             mdh: None,
+            inertia: LinkInertia::default(),
+            drive: JointDrive { gear_ratio: 1.0, ..JointDrive::default() },
         }
     }
 
@@ -182,6 +189,8 @@ impl Joint {
             self.r,
         );
         joint.limits = self.limits;
+        joint.inertia = self.inertia;
+        joint.drive = self.drive;
         joint
     }
 
@@ -252,6 +261,8 @@ pub struct Robot {
     pub tool: Pose,
     /// The encoder mapping, if the description gives one.
     pub encoder: Option<EncoderMap>,
+    /// Gravity acceleration in the world frame (default `[0, 0, -9.81]`).
+    pub gravity: Vector3<f64>,
 }
 
 impl Robot {
@@ -263,6 +274,7 @@ impl Robot {
             base: Pose::identity(),
             tool: Pose::identity(),
             encoder: None,
+            gravity: Vector3::new(0.0, 0.0, -9.81),
         }
     }
 
@@ -336,10 +348,7 @@ impl Robot {
 
     /// Whether every joint value lies within its limits (joints without limits always do).
     pub fn within_limits(&self, q: &[f64]) -> bool {
-        self.joints
-            .iter()
-            .zip(q)
-            .all(|(j, &v)| j.limits.is_none_or(|l| l.contains(v)))
+        self.joints.iter().zip(q).all(|(j, &v)| j.limits.is_none_or(|l| l.contains(v)))
     }
 
     /// Clamps `q` into the joint limits in place.

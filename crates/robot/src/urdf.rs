@@ -85,7 +85,7 @@ pub fn from_urdf_str(text: &str, tip: Option<&str>, path: &Path) -> Result<Robot
             return Err(error(format!("joint `{}` mimics another joint: not supported", j.name)));
         }
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-        if !(axis.norm() > 1e-12) || axis.iter().any(|v| !v.is_finite()) {
+        if axis.iter().any(|v| !v.is_finite()) || axis.norm() <= 1e-12 {
             return Err(error(format!("joint `{}` has a zero or non-finite axis", j.name)));
         }
         let align = z_to(&Unit::new_normalize(axis));

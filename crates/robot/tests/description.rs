@@ -42,15 +42,19 @@ fn unknown_robot_lists_the_shipped_ones() {
 fn missing_field_is_named() {
     let e = error_text("name = \"x\"\n[[joints]]\nsigma = 0\nalpha = 0\nd = 0\ntheta = 0\n");
     assert!(e.contains("test.toml") && e.contains("joints[0].r") && e.contains("missing"), "{e}");
-    let e = error_text(&format!("{GOOD_JOINT}"));
+    let e = error_text(GOOD_JOINT);
     assert!(e.contains("name"), "{e}");
 }
 
 #[test]
 fn wrong_type_is_named() {
-    let e = error_text("name = \"x\"\n[[joints]]\nsigma = 0\nalpha = \"ninety\"\nd = 0\ntheta = 0\nr = 0\n");
+    let e = error_text(
+        "name = \"x\"\n[[joints]]\nsigma = 0\nalpha = \"ninety\"\nd = 0\ntheta = 0\nr = 0\n",
+    );
     assert!(e.contains("joints[0].alpha") && e.contains("ninety"), "{e}");
-    let e = error_text("name = \"x\"\n[[joints]]\nsigma = 0\nalpha = [1, 2]\nd = 0\ntheta = 0\nr = 0\n");
+    let e = error_text(
+        "name = \"x\"\n[[joints]]\nsigma = 0\nalpha = [1, 2]\nd = 0\ntheta = 0\nr = 0\n",
+    );
     assert!(e.contains("joints[0].alpha"), "{e}");
 }
 
@@ -58,13 +62,18 @@ fn wrong_type_is_named() {
 fn unknown_joint_type_is_named() {
     let e = error_text("name = \"x\"\n[[joints]]\nsigma = 3\nalpha = 0\nd = 0\ntheta = 0\nr = 0\n");
     assert!(e.contains("joints[0].sigma") && e.contains("unknown joint type 3"), "{e}");
-    let e = error_text("name = \"x\"\n[[joints]]\ntype = \"spherical\"\nalpha = 0\nd = 0\ntheta = 0\nr = 0\n");
+    let e = error_text(
+        "name = \"x\"\n[[joints]]\ntype = \"spherical\"\nalpha = 0\nd = 0\ntheta = 0\nr = 0\n",
+    );
     assert!(e.contains("joints[0].type") && e.contains("spherical"), "{e}");
 }
 
 #[test]
 fn nan_and_infinite_values_are_named() {
-    let e = error_text(&format!("name = \"x\"\n{GOOD_JOINT}{}", GOOD_JOINT.replace("d = 0", "d = nan")));
+    let e = error_text(&format!(
+        "name = \"x\"\n{GOOD_JOINT}{}",
+        GOOD_JOINT.replace("d = 0", "d = nan")
+    ));
     assert!(e.contains("joints[1].d") && e.contains("finite"), "{e}");
     let e = error_text(&format!("name = \"x\"\n[tool]\ntranslation = [0, inf, 0]\n{GOOD_JOINT}"));
     assert!(e.contains("tool.translation[1]"), "{e}");
@@ -72,18 +81,28 @@ fn nan_and_infinite_values_are_named() {
 
 #[test]
 fn unknown_fields_and_inverted_limits_are_rejected() {
-    let e = error_text(&format!("name = \"x\"\n{}", GOOD_JOINT.replace("r = 0", "r = 0\nlenght = 1")));
+    let e =
+        error_text(&format!("name = \"x\"\n{}", GOOD_JOINT.replace("r = 0", "r = 0\nlenght = 1")));
     assert!(e.contains("lenght"), "{e}");
     let e = error_text(&format!("name = \"x\"\n{}limits = [1, -1]\n", GOOD_JOINT));
     assert!(e.contains("joints[0].limits") && e.contains("above"), "{e}");
-    let e = error_text("name = \"x\"\nconvention = \"dh\"\n[[joints]]\nsigma = 0\nalpha = 0\nd = 0\ntheta = 0\nr = 0\n");
+    let e = error_text(
+        "name = \"x\"\nconvention = \"dh\"\n[[joints]]\nsigma = 0\nalpha = 0\nd = 0\ntheta = 0\nr = 0\n",
+    );
     assert!(e.contains("joints[0].r") && e.contains("dh"), "{e}");
 }
 
 #[test]
 fn numbers_accept_pi_and_degrees() {
     use std::f64::consts::PI;
-    for (text, value) in [("pi/2", PI / 2.0), ("-pi/2", -PI / 2.0), ("3*pi/4", 0.75 * PI), ("90deg", PI / 2.0), ("-2.5", -2.5), ("pi", PI)] {
+    for (text, value) in [
+        ("pi/2", PI / 2.0),
+        ("-pi/2", -PI / 2.0),
+        ("3*pi/4", 0.75 * PI),
+        ("90deg", PI / 2.0),
+        ("-2.5", -2.5),
+        ("pi", PI),
+    ] {
         let parsed = description::parse_number(text).unwrap();
         assert!((parsed - value).abs() < 1e-15, "{text}");
     }
@@ -109,9 +128,11 @@ fn fixed_frames_fold_into_the_chain() {
             Rotation3::from_axis_angle(&Vector3::z_axis(), theta),
         )
     };
-    let x = |alpha: f64, d: f64| kinesight_robot::MdhParameters::new(alpha, d, 0.0, 0.0).placement();
+    let x =
+        |alpha: f64, d: f64| kinesight_robot::MdhParameters::new(alpha, d, 0.0, 0.0).placement();
     let q = [0.7, 0.15];
-    let expected = z(q[0], 0.0) * x(0.3, 0.2) * z(0.1, 0.4) * x(0.5, 0.1) * z(0.2, q[1]) * z(0.0, 0.25);
+    let expected =
+        z(q[0], 0.0) * x(0.3, 0.2) * z(0.1, 0.4) * x(0.5, 0.1) * z(0.2, q[1]) * z(0.0, 0.25);
     let t = with_fixed.tool_pose(&q).unwrap();
     assert!((t.to_homogeneous() - expected.to_homogeneous()).abs().max() < 1e-15);
 }
@@ -170,7 +191,9 @@ fn urdf_with_arbitrary_axes_matches_direct_product() {
     assert_eq!(robot.dof(), 4);
     assert_eq!(robot.joints()[2].joint_type, JointType::Prismatic);
     assert!(robot.joints()[1].limits.is_none());
-    let joints: [(f64, f64, f64, f64, f64, f64, [f64; 3], bool); 4] = [
+    // (x, y, z, roll, pitch, yaw, axis, prismatic) per joint
+    type UrdfJoint = (f64, f64, f64, f64, f64, f64, [f64; 3], bool);
+    let joints: [UrdfJoint; 4] = [
         (0.1, 0.2, 0.3, 0.1, 0.2, 0.3, [1., 0., 0.], false),
         (0., 0.4, 0., 0., 0., 0., [0., -1., 0.], false),
         (0.3, 0., 0., -0.5, 0., 1., [1., 1., 1.], true),
@@ -187,9 +210,15 @@ fn urdf_with_arbitrary_axes_matches_direct_product() {
             );
             let axis = Unit::new_normalize(Vector3::from(*axis));
             let motion = if *prismatic {
-                kinesight_spatial::Pose::from_parts(Translation3::from(axis.into_inner() * *qj), Rotation3::identity())
+                kinesight_spatial::Pose::from_parts(
+                    Translation3::from(axis.into_inner() * *qj),
+                    Rotation3::identity(),
+                )
             } else {
-                kinesight_spatial::Pose::from_parts(Translation3::identity(), Rotation3::from_axis_angle(&axis, *qj))
+                kinesight_spatial::Pose::from_parts(
+                    Translation3::identity(),
+                    Rotation3::from_axis_angle(&axis, *qj),
+                )
             };
             expected = expected * origin * motion;
         }

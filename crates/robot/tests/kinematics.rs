@@ -2,6 +2,9 @@
 //! and 1.5 (values re-derived in the ch. 1 digest), Peter Corke's Robotics Toolbox (anchors §2.3),
 //! and finite differences.
 
+// Reference tables are quoted digit for digit from the spec, not approximations of std's constants.
+#![allow(clippy::approx_constant)]
+
 use kinesight_robot::{Frame, Robot, description};
 use kinesight_spatial::{Pose, rotation_error};
 use nalgebra::{DMatrix, Matrix4, Vector6};
@@ -15,7 +18,10 @@ fn homogeneous(p: &Pose) -> Matrix4<f64> {
 fn assert_close(actual: &DMatrix<f64>, expected: &DMatrix<f64>, tol: f64, what: &str) {
     assert_eq!(actual.shape(), expected.shape(), "{what}: shape");
     let diff = (actual - expected).abs().max();
-    assert!(diff <= tol, "{what}: max |diff| = {diff:e} > {tol:e}\nactual {actual:.6}\nexpected {expected:.6}");
+    assert!(
+        diff <= tol,
+        "{what}: max |diff| = {diff:e} > {tol:e}\nactual {actual:.6}\nexpected {expected:.6}"
+    );
 }
 
 fn random_q(robot: &Robot, rng: &mut ChaCha8Rng) -> Vec<f64> {
@@ -36,7 +42,8 @@ fn rx90_forward_model_matches_example_1_2() {
     let robot = description::load("rx90").unwrap();
     // q = 0: 0T6 = [I | (D3, 0, RL4)]
     let t0 = robot.tool_pose(&[0.0; 6]).unwrap();
-    let expected0 = Matrix4::new(1., 0., 0., 0.45, 0., 1., 0., 0., 0., 0., 1., 0.45, 0., 0., 0., 1.);
+    let expected0 =
+        Matrix4::new(1., 0., 0., 0.45, 0., 1., 0., 0., 0., 0., 1., 0.45, 0., 0., 0., 1.);
     assert!((homogeneous(&t0) - expected0).abs().max() < 1e-15);
     let t = robot.tool_pose(&Q_BOOK).unwrap();
     #[rustfmt::skip]
@@ -119,7 +126,8 @@ fn rx90_jacobian_determinant_formula() {
         let j = robot.jacobian(&q, &mut data, Frame::Link(3)).unwrap();
         let det = DMatrix::from_iterator(6, 6, j.iter().copied()).determinant();
         let (d3, rl4) = (0.45, 0.45);
-        let formula = -q[2].cos() * d3 * rl4 * q[4].sin() * ((q[1] + q[2]).sin() * rl4 - q[1].cos() * d3);
+        let formula =
+            -q[2].cos() * d3 * rl4 * q[4].sin() * ((q[1] + q[2]).sin() * rl4 - q[1].cos() * d3);
         assert!((det - formula).abs() < 1e-12, "q = {q:?}: {det} vs {formula}");
     }
 }
@@ -168,11 +176,15 @@ fn puma560_forward_model_matches_rtb() {
     assert!((homogeneous(&t) - expected).abs().max() < 5e-5, "{t}");
     let t = robot.tool_pose(&[0.0; 6]).unwrap();
     assert!((t.rotation.matrix() - nalgebra::Matrix3::identity()).abs().max() < 1e-12);
-    assert!((t.translation.vector - nalgebra::Vector3::new(0.4521, -0.1500, 1.1036)).abs().max() < 5e-5);
+    assert!(
+        (t.translation.vector - nalgebra::Vector3::new(0.4521, -0.1500, 1.1036)).abs().max() < 5e-5
+    );
     let qr = [0.0, pi / 2.0, -pi / 2.0, 0.0, 0.0, 0.0];
     let t = robot.tool_pose(&qr).unwrap();
     assert!((t.rotation.matrix() - nalgebra::Matrix3::identity()).abs().max() < 1e-12);
-    assert!((t.translation.vector - nalgebra::Vector3::new(0.0203, -0.1500, 1.5354)).abs().max() < 5e-5);
+    assert!(
+        (t.translation.vector - nalgebra::Vector3::new(0.0203, -0.1500, 1.5354)).abs().max() < 5e-5
+    );
 }
 
 /// RTB-Python `jacob0(qn)` for the Puma560 (anchors §2.3, 4 decimals).
@@ -243,7 +255,12 @@ fn panda_matches_rtb_dh_values() {
         -0.4734, 0.8292, -0.0732, 0.8991, -0.2788, -0.0685, 0.,
         0.1938, 0.4271, 0.7224, 0.3461, -0.0191, 0.9976, 0.,
         -0.8593, -0.3605, 0.6876, -0.2679, -0.9602, 0.0000, 1.0000]);
-    assert_close(&DMatrix::from_iterator(6, 7, j.iter().copied()), &expected, 5e-5, "jacobe([1..7])");
+    assert_close(
+        &DMatrix::from_iterator(6, 7, j.iter().copied()),
+        &expected,
+        5e-5,
+        "jacobe([1..7])",
+    );
 }
 
 /// RTB `test_fkine` / `test_jacobe`: mixed prismatic and revolute standard-DH links.
@@ -253,7 +270,12 @@ fn small_dh_chains_match_rtb() {
     let dh = |theta: f64, a: f64| DhParameters { theta, a, ..Default::default() };
     let robot = Robot::from_standard_dh(
         "rtb fkine",
-        &[(Prismatic, dh(0., 0.)), (Revolute, dh(0., 0.)), (Prismatic, dh(2., 0.)), (Revolute, dh(0., 0.))],
+        &[
+            (Prismatic, dh(0., 0.)),
+            (Revolute, dh(0., 0.)),
+            (Prismatic, dh(2., 0.)),
+            (Revolute, dh(0., 0.)),
+        ],
     );
     let t = robot.tool_pose(&[1., 2., 3., 4.]).unwrap();
     #[rustfmt::skip]
@@ -266,7 +288,12 @@ fn small_dh_chains_match_rtb() {
 
     let robot = Robot::from_standard_dh(
         "rtb jacobe",
-        &[(Prismatic, dh(4., 0.)), (Revolute, dh(0., 2.)), (Prismatic, dh(2., 0.)), (Revolute, dh(0., 0.))],
+        &[
+            (Prismatic, dh(4., 0.)),
+            (Revolute, dh(0., 2.)),
+            (Prismatic, dh(2., 0.)),
+            (Revolute, dh(0., 0.)),
+        ],
     );
     let mut data = robot.kinematics_data();
     #[rustfmt::skip]

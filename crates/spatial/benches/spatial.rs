@@ -16,17 +16,11 @@ fn bench(c: &mut Criterion) {
     let tu = theta_u(&generic);
 
     c.bench_function("theta_u", |b| b.iter(|| theta_u(black_box(&generic))));
-    c.bench_function("theta_u near pi", |b| {
-        b.iter(|| theta_u(black_box(&near_pi)))
-    });
+    c.bench_function("theta_u near pi", |b| b.iter(|| theta_u(black_box(&near_pi))));
     c.bench_function("exp_so3", |b| b.iter(|| exp_so3(black_box(&tu))));
-    c.bench_function("exp_se3", |b| {
-        b.iter(|| exp_se3(black_box(&twist), black_box(0.04)))
-    });
+    c.bench_function("exp_se3", |b| b.iter(|| exp_se3(black_box(&twist), black_box(0.04))));
     c.bench_function("log_se3", |b| b.iter(|| log_se3(black_box(&pose))));
-    c.bench_function("twist_transform", |b| {
-        b.iter(|| twist_transform(black_box(&pose)))
-    });
+    c.bench_function("twist_transform", |b| b.iter(|| twist_transform(black_box(&pose))));
     c.bench_function("l_omega", |b| b.iter(|| l_omega(black_box(&tu))));
 }
 

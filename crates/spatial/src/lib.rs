@@ -35,8 +35,8 @@ pub use se3::{
 };
 pub use so3::{exp_so3, log_so3, skew, unskew};
 pub use theta_u::{l_omega, l_omega_inverse, rotation_from_theta_u, theta_u};
-pub use trig::sin_cos;
 pub use transform::{twist_transform, twist_transform_inverse, wrench_transform};
+pub use trig::sin_cos;
 
 /// A rigid transform, SE(3), with its rotation stored as a 3x3 matrix.
 pub type Pose = IsometryMatrix3<f64>;

@@ -71,10 +71,7 @@ pub fn log_se3(p: &Pose) -> Twist {
 /// `p[0..3]`, rotation `rotation_from_theta_u(p[3..6])`.
 #[inline]
 pub fn pose_from_vector(p: &Vector6<f64>) -> Pose {
-    pose_from_translation_theta_u(
-        Vector3::new(p[0], p[1], p[2]),
-        Vector3::new(p[3], p[4], p[5]),
-    )
+    pose_from_translation_theta_u(Vector3::new(p[0], p[1], p[2]), Vector3::new(p[3], p[4], p[5]))
 }
 
 /// The ViSP pose vector `(tx, ty, tz, theta-u)` of `pose`, theta in `[0, pi]`; the inverse of

@@ -19,7 +19,8 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let z = r * r;
     // fdlibm __kernel_sin and __kernel_cos on |r| <= pi/4.
-    let s = r + r * z
+    let s = r + r
+        * z
         * (-1.666_666_666_666_663_2e-1
             + z * (8.333_333_333_322_489_5e-3
                 + z * (-1.984_126_982_985_795e-4

@@ -48,10 +48,7 @@ fn the_printed_sign_is_the_left_perturbation() {
     let l = l_omega(&tu);
     assert!((right - l * omega).norm() < 1e-8);
     assert!((left - l.transpose() * omega).norm() < 1e-8);
-    assert!(
-        (right - l.transpose() * omega).norm() > 1e-2,
-        "the two conventions must differ"
-    );
+    assert!((right - l.transpose() * omega).norm() > 1e-2, "the two conventions must differ");
 }
 
 proptest! {
@@ -116,9 +113,6 @@ fn finite_differences_close_to_pi_and_at_zero() {
     for t in [0.0, 1e-9, 1e-4, 1.0, 2.5, PI - 0.05] {
         let r = exp_so3(&(Vector3::new(3.0, 4.0, 12.0) / 13.0 * t));
         let fd = fd_right(&r, &omega, 1e-6);
-        assert!(
-            (fd - l_omega(&theta_u(&r)) * omega).norm() < 1e-6,
-            "theta {t}"
-        );
+        assert!((fd - l_omega(&theta_u(&r)) * omega).norm() < 1e-6, "theta {t}");
     }
 }

@@ -84,10 +84,7 @@ fn visp_v_matrix_is_the_standard_left_jacobian() {
             xi[i] = 1.0;
             ours.set_column(i, &exp_se3(&xi, 1.0).translation.vector);
         }
-        assert!(
-            (ours - standard).abs().max() < 1e-12,
-            "{ours} vs {standard}"
-        );
+        assert!((ours - standard).abs().max() < 1e-12, "{ours} vs {standard}");
     }
 }
 
@@ -97,18 +94,7 @@ fn exp_log_se3_at_the_edges() {
     assert_eq!(log_se3(&Pose::identity()), Twist::zeros());
     let axis = Vector3::new(1.0, -2.0, 2.0) / 3.0;
     let lin = Vector3::new(0.3, -0.1, 0.8);
-    for t in [
-        0.0,
-        1e-12,
-        1e-9,
-        1e-6,
-        1e-3,
-        1.0,
-        PI - 1e-3,
-        PI - 1e-7,
-        PI - 1e-12,
-        PI,
-    ] {
+    for t in [0.0, 1e-12, 1e-9, 1e-6, 1e-3, 1.0, PI - 1e-3, PI - 1e-7, PI - 1e-12, PI] {
         let w = axis * t;
         let xi = Vector6::new(lin.x, lin.y, lin.z, w.x, w.y, w.z);
         let p = exp_se3(&xi, 1.0);

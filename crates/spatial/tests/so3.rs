@@ -83,10 +83,7 @@ fn theta_u_of_a_rotation_not_built_by_exp_so3() {
     let axis = nalgebra::Unit::new_normalize(Vector3::new(-0.2, 0.9, 0.4));
     for t in [0.0, 1e-9, 0.3, 2.0, 3.0, PI - 1e-7] {
         let r = Rotation::from_axis_angle(&axis, t);
-        assert!(
-            (theta_u(&r) - axis.into_inner() * t).norm() < 1e-14,
-            "theta {t}"
-        );
+        assert!((theta_u(&r) - axis.into_inner() * t).norm() < 1e-14, "theta {t}");
     }
 }
 

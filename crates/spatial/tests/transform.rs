@@ -11,19 +11,13 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 use proptest::prelude::*;
 
 fn split(x: &Vector6<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    (
-        x.fixed_rows::<3>(0).into_owned(),
-        x.fixed_rows::<3>(3).into_owned(),
-    )
+    (x.fixed_rows::<3>(0).into_owned(), x.fixed_rows::<3>(3).into_owned())
 }
 
 #[test]
 fn identity_pose_gives_identity_transforms() {
     assert_eq!(twist_transform(&Pose::identity()), Matrix6::identity());
-    assert_eq!(
-        twist_transform_inverse(&Pose::identity()),
-        Matrix6::identity()
-    );
+    assert_eq!(twist_transform_inverse(&Pose::identity()), Matrix6::identity());
     assert_eq!(wrench_transform(&Pose::identity()), Matrix6::identity());
 }
 

@@ -21,6 +21,17 @@ const MAIN_JOB: &[&[&str]] = &[
     &["robot", "jacobian", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2", "--frame", "link:3"],
     &["robot", "ik", "rx90", "--target", "0.2606195106,0.0261491731,0.2141599277,0.05,0.9,0.17"],
     &["robot", "ik", "panda", "--target", "0.45,0.16,0.97,1.2,1.6,0.5", "--method", "numeric"],
+    &[
+        "robot",
+        "dynamics",
+        "puma560",
+        "--q",
+        "0,pi/4,pi,0,pi/4,0",
+        "--qd",
+        "0.1,0.2,0.8,0.2,0.5,1.0",
+        "--tau",
+        "1.0,3.2,1.8,0.1,0.7,4.6",
+    ],
 ];
 
 fn main() -> ExitCode {
@@ -63,8 +74,7 @@ fn status(mut command: Command) -> Result {
 }
 
 fn install() -> Result {
-    let missing: Vec<&str> =
-        APT_PACKAGES.iter().copied().filter(|p| !apt_installed(p)).collect();
+    let missing: Vec<&str> = APT_PACKAGES.iter().copied().filter(|p| !apt_installed(p)).collect();
     if missing.is_empty() {
         eprintln!("xtask: system packages: nothing to install");
         return Ok(());

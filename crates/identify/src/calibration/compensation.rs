@@ -25,11 +25,7 @@ pub struct IgmOptions {
 
 impl Default for IgmOptions {
     fn default() -> Self {
-        Self {
-            max_iterations: 200,
-            tolerance: 1e-12,
-            initial_damping: 1e-3,
-        }
+        Self { max_iterations: 200, tolerance: 1e-12, initial_damping: 1e-3 }
     }
 }
 
@@ -96,16 +92,9 @@ pub fn numeric_igm(
         }
     }
     if norm > options.tolerance {
-        return Err(CalibrationError::IgmNotConverged {
-            residual: norm,
-            iterations,
-        });
+        return Err(CalibrationError::IgmNotConverged { residual: norm, iterations });
     }
-    Ok(IgmSolution {
-        q,
-        residual: norm,
-        iterations,
-    })
+    Ok(IgmSolution { q, residual: norm, iterations })
 }
 
 /// Another configuration of `robot` reaching the tool pose of `q`: the numeric IGM started from
@@ -162,10 +151,7 @@ pub struct CompensationOptions {
 
 impl Default for CompensationOptions {
     fn default() -> Self {
-        Self {
-            igm: IgmOptions::default(),
-            corrections: 1,
-        }
+        Self { igm: IgmOptions::default(), corrections: 1 }
     }
 }
 
@@ -213,37 +199,22 @@ pub fn compensate(
             identified.jacobian(&q, &mut data, Frame::World)?.as_slice(),
         );
         let e = DVector::from_column_slice(error.as_slice());
-        let dq = j
-            .svd(true, true)
-            .solve(&e, 1e-12)
-            .map_err(|m| CalibrationError::Option {
-                name: "compensation",
-                problem: m.to_string(),
-            })?;
+        let dq = j.svd(true, true).solve(&e, 1e-12).map_err(|m| CalibrationError::Option {
+            name: "compensation",
+            problem: m.to_string(),
+        })?;
         for k in 0..n {
             q[k] += dq[k];
         }
         error = pose_error(desired, identified.forward_kinematics(&q, &mut data)?);
     }
-    Ok(Compensation {
-        nominal_q,
-        q,
-        error_before,
-        error_after: error,
-    })
+    Ok(Compensation { nominal_q, q, error_before, error_after: error })
 }
 
 fn check_pose(p: &Pose) -> Result<(), CalibrationError> {
-    if p.translation
-        .vector
-        .iter()
-        .chain(p.rotation.matrix().iter())
-        .all(|v| v.is_finite())
-    {
+    if p.translation.vector.iter().chain(p.rotation.matrix().iter()).all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(CalibrationError::NonFinite {
-            what: "the desired pose".into(),
-        })
+        Err(CalibrationError::NonFinite { what: "the desired pose".into() })
     }
 }

@@ -87,10 +87,8 @@ impl CalibrationModel {
             set(spec.theta, a.z_axis.cross(&l), a.z_axis); // [1.52]
             set(spec.r, a.z_axis, zero); // [1.53]
         }
-        data.world_from_tool = Pose::from_parts(
-            Translation3::from(tool),
-            Rotation3::from_matrix_unchecked(rotation),
-        );
+        data.world_from_tool =
+            Pose::from_parts(Translation3::from(tool), Rotation3::from_matrix_unchecked(rotation));
         data.world_from_tool
     }
 

@@ -60,25 +60,17 @@ pub fn select_independent_columns(
 ) -> Result<ColumnSelection, CalibrationError> {
     let (rows, cols) = w.shape();
     if rows == 0 || cols == 0 {
-        return Err(CalibrationError::TooFewEquations {
-            rows,
-            parameters: cols,
-        });
+        return Err(CalibrationError::TooFewEquations { rows, parameters: cols });
     }
     if w.iter().any(|v| !v.is_finite()) {
-        return Err(CalibrationError::NonFinite {
-            what: "the observation matrix W".into(),
-        });
+        return Err(CalibrationError::NonFinite { what: "the observation matrix W".into() });
     }
     let natural: Vec<usize> = (0..cols).collect();
     let order = order.unwrap_or(&natural);
     let mut seen = vec![false; cols];
     for &i in order {
         if i >= cols || seen[i] {
-            return Err(CalibrationError::ParameterIndex {
-                index: i,
-                count: cols,
-            });
+            return Err(CalibrationError::ParameterIndex { index: i, count: cols });
         }
         seen[i] = true;
     }
@@ -123,27 +115,14 @@ pub fn select_independent_columns(
     }
 
     let singular_values = {
-        let mut s: Vec<f64> = w
-            .clone()
-            .svd(false, false)
-            .singular_values
-            .iter()
-            .cloned()
-            .collect();
+        let mut s: Vec<f64> = w.clone().svd(false, false).singular_values.iter().cloned().collect();
         s.sort_by(|a, b| b.total_cmp(a));
         s
     };
     let smax = singular_values.first().copied().unwrap_or(0.0);
     let svd_tol = rows.max(cols) as f64 * f64::EPSILON * smax;
     let svd_rank = singular_values.iter().filter(|&&s| s > svd_tol).count();
-    Ok(ColumnSelection {
-        kept,
-        dropped,
-        distances,
-        threshold,
-        svd_rank,
-        singular_values,
-    })
+    Ok(ColumnSelection { kept, dropped, distances, threshold, svd_rank, singular_values })
 }
 
 /// The 2-norm condition number sigma_max / sigma_min of `w` [1.64] (infinite when rank deficient).

@@ -48,10 +48,7 @@ pub enum ParameterKind {
 impl ParameterKind {
     /// Whether the parameter is an angle (rad) rather than a length (m).
     pub fn is_angle(self) -> bool {
-        matches!(
-            self,
-            ParameterKind::Alpha | ParameterKind::Theta | ParameterKind::Beta
-        )
+        matches!(self, ParameterKind::Alpha | ParameterKind::Theta | ParameterKind::Beta)
     }
 }
 
@@ -135,30 +132,18 @@ impl SixParameters {
         let m = pose.rotation.matrix();
         let t = pose.translation.vector;
         if m.iter().chain(t.iter()).any(|v| !v.is_finite()) {
-            return Err(CalibrationError::NonFinite {
-                what: format!("the {which} transform"),
-            });
+            return Err(CalibrationError::NonFinite { what: format!("the {which} transform") });
         }
         let sin_alpha = m[(0, 2)].hypot(m[(1, 2)]);
         let p = if sin_alpha < SIN_ALPHA_SNAP {
             let flipped = m[(2, 2)] < 0.0;
             let alpha = if flipped { std::f64::consts::PI } else { 0.0 };
             let horizontal = t.x.hypot(t.y);
-            let (gamma, d) = if horizontal > 0.0 {
-                (t.y.atan2(t.x), horizontal)
-            } else {
-                (0.0, 0.0)
-            };
+            let (gamma, d) =
+                if horizontal > 0.0 { (t.y.atan2(t.x), horizontal) } else { (0.0, 0.0) };
             let yaw = m[(1, 0)].atan2(m[(0, 0)]);
             let theta = if flipped { gamma - yaw } else { yaw - gamma };
-            Self {
-                gamma,
-                b: t.z,
-                alpha,
-                d,
-                theta,
-                r: 0.0,
-            }
+            Self { gamma, b: t.z, alpha, d, theta, r: 0.0 }
         } else {
             let gamma = m[(0, 2)].atan2(-m[(1, 2)]);
             let theta = m[(2, 0)].atan2(m[(2, 1)]);
@@ -170,14 +155,7 @@ impl SixParameters {
             let r = -t.dot(&y1) / sin_alpha;
             let d = t.dot(&x1);
             let b = t.z - r * alpha.cos();
-            Self {
-                gamma,
-                b,
-                alpha,
-                d,
-                theta,
-                r,
-            }
+            Self { gamma, b, alpha, d, theta, r }
         };
         let back = p.pose();
         let error = (back.translation.vector - t).norm() + (back.rotation.matrix() - m).norm();
@@ -195,10 +173,8 @@ impl SixParameters {
 pub(crate) fn elementary(beta: f64, alpha: f64, d: f64, theta: f64, r: f64) -> Pose {
     let rotation = Rotation3::from_axis_angle(&Vector3::y_axis(), beta)
         * Rotation3::from_axis_angle(&Vector3::x_axis(), alpha);
-    let placement = Pose::from_parts(
-        Translation3::from(rotation * Vector3::new(d, 0.0, 0.0)),
-        rotation,
-    );
+    let placement =
+        Pose::from_parts(Translation3::from(rotation * Vector3::new(d, 0.0, 0.0)), rotation);
     placement
         * Pose::from_parts(
             Translation3::new(0.0, 0.0, r),
@@ -280,10 +256,7 @@ impl CalibrationModel {
                 joint: j + 1,
                 name: joint.name.clone(),
             })?;
-            if ![p.beta, p.alpha, p.d, p.theta, p.r]
-                .iter()
-                .all(|v| v.is_finite())
-            {
+            if ![p.beta, p.alpha, p.d, p.theta, p.r].iter().all(|v| v.is_finite()) {
                 return Err(CalibrationError::NonFinite {
                     what: format!("the parameters of joint {} (`{}`)", j + 1, joint.name),
                 });
@@ -323,13 +296,8 @@ impl CalibrationModel {
         }
         for (j, (joint_type, p)) in mdh.iter().enumerate() {
             let k = j + 1;
-            let mut values = FrameValues {
-                beta: p.beta,
-                alpha: p.alpha,
-                d: p.d,
-                theta: p.theta,
-                r: p.r,
-            };
+            let mut values =
+                FrameValues { beta: p.beta, alpha: p.alpha, d: p.d, theta: p.theta, r: p.r };
             let mut names = [
                 format!("beta{k}"),
                 format!("alpha{k}"),
@@ -366,23 +334,13 @@ impl CalibrationModel {
                 "theta_E".into(),
                 "r_E".into(),
             ],
-            FrameValues {
-                beta: 0.0,
-                alpha: tool.alpha,
-                d: tool.d,
-                theta: tool.theta,
-                r: tool.r,
-            },
+            FrameValues { beta: 0.0, alpha: tool.alpha, d: tool.d, theta: tool.theta, r: tool.r },
             None,
         );
         // the betas last, in frame order
         let betas = std::mem::take(&mut b.betas);
         for (name, frame, beta) in betas {
-            b.parameters.push(Parameter {
-                name,
-                kind: ParameterKind::Beta,
-                frame,
-            });
+            b.parameters.push(Parameter { name, kind: ParameterKind::Beta, frame });
             b.values.push(beta);
             b.frames[frame].beta = Some(b.parameters.len() - 1);
         }
@@ -461,10 +419,7 @@ impl CalibrationModel {
     /// Checks a parameter vector: length and finiteness.
     pub fn check_parameters(&self, xi: &DVector<f64>) -> Result<(), CalibrationError> {
         if xi.len() != self.len() {
-            return Err(CalibrationError::ParameterCount {
-                expected: self.len(),
-                got: xi.len(),
-            });
+            return Err(CalibrationError::ParameterCount { expected: self.len(), got: xi.len() });
         }
         if let Some(i) = xi.iter().position(|v| !v.is_finite()) {
             return Err(CalibrationError::NonFinite {
@@ -525,13 +480,8 @@ impl CalibrationModel {
         let mut joints = Vec::with_capacity(n);
         for (j, nominal) in self.nominal_robot.joints().iter().enumerate() {
             let v = self.frame_values(xi, first_joint_frame + j);
-            let mut p = MdhParameters {
-                beta: v.beta,
-                alpha: v.alpha,
-                d: v.d,
-                theta: v.theta,
-                r: v.r,
-            };
+            let mut p =
+                MdhParameters { beta: v.beta, alpha: v.alpha, d: v.d, theta: v.theta, r: v.r };
             if j == 0 && self.merged_base {
                 p.beta = 0.0;
                 p.alpha = 0.0;
@@ -550,9 +500,8 @@ impl CalibrationModel {
         let ve = self.frame_values(xi, self.frames.len() - 1);
         let tool = elementary(0.0, 0.0, 0.0, self.tool.gamma, self.tool.b)
             * elementary(ve.beta, ve.alpha, ve.d, ve.theta, ve.r);
-        let mut robot = Robot::new(self.nominal_robot.name.clone(), joints)
-            .with_base(base)
-            .with_tool(tool);
+        let mut robot =
+            Robot::new(self.nominal_robot.name.clone(), joints).with_base(base).with_tool(tool);
         robot.encoder = self.nominal_robot.encoder.clone();
         Ok(robot)
     }

@@ -51,10 +51,7 @@ impl Plane {
     /// The plane `a Px + b Py + c Pz + 1 = 0` of [1.84] (it cannot contain the origin of R_{-1}).
     pub fn from_normalised(a: f64, b: f64, c: f64) -> Self {
         let norm = (a * a + b * b + c * c).sqrt();
-        Self {
-            normal: Vector3::new(a, b, c),
-            offset: -1.0 / norm,
-        }
+        Self { normal: Vector3::new(a, b, c), offset: -1.0 / norm }
     }
 }
 
@@ -115,10 +112,7 @@ pub struct RowWeights {
 
 impl Default for RowWeights {
     fn default() -> Self {
-        Self {
-            position: 1.0,
-            orientation: 1.0,
-        }
+        Self { position: 1.0, orientation: 1.0 }
     }
 }
 
@@ -181,10 +175,7 @@ impl Measurements {
         let joints = |index: usize, q: &[f64]| {
             robot
                 .check_joints(q)
-                .map_err(|e| CalibrationError::Measurement {
-                    index,
-                    problem: e.to_string(),
-                })
+                .map_err(|e| CalibrationError::Measurement { index, problem: e.to_string() })
         };
         let finite = |index: usize, mut values: std::slice::Iter<'_, f64>, what: &str| {
             if values.all(|v| v.is_finite()) {
@@ -317,11 +308,7 @@ impl<'m> Assembler<'m> {
             }
         };
         let pose_weight = |k: usize| {
-            if k < 3 {
-                weights.position
-            } else {
-                weights.orientation
-            }
+            if k < 3 { weights.position } else { weights.orientation }
         };
         let pos_weight = |_k: usize| weights.position;
         match measurements {
@@ -333,10 +320,7 @@ impl<'m> Assembler<'m> {
                     put_rows(w, dy, row, &|k, c| psi[(k, c)], e.as_slice(), &pose_weight);
                     row += 6;
                     if let Some(v) = per_measurement.as_deref_mut() {
-                        v.push((
-                            e.fixed_rows::<3>(0).norm(),
-                            Some(e.fixed_rows::<3>(3).norm()),
-                        ));
+                        v.push((e.fixed_rows::<3>(0).norm(), Some(e.fixed_rows::<3>(3).norm())));
                     }
                 }
             }
@@ -483,11 +467,5 @@ pub(crate) fn summarise(per: &[(f64, Option<f64>)]) -> ResidualSummary {
     let has_o = per.first().is_some_and(|p| p.1.is_some());
     let orientation_rms = has_o.then(|| rms(&mut per.iter().filter_map(|p| p.1)));
     let orientation_max = has_o.then(|| per.iter().filter_map(|p| p.1).fold(0.0, f64::max));
-    ResidualSummary {
-        count,
-        position_rms,
-        position_max,
-        orientation_rms,
-        orientation_max,
-    }
+    ResidualSummary { count, position_rms, position_max, orientation_rms, orientation_max }
 }

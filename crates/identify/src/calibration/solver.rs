@@ -156,22 +156,16 @@ fn least_squares(
     let tol = rows.max(cols) as f64 * f64::EPSILON * max;
     let rank = r.diagonal().iter().filter(|v| v.abs() > tol).count();
     if rank < cols || max == 0.0 {
-        return Err(CalibrationError::RankDeficient {
-            rank,
-            columns: cols,
-            iteration,
-        });
+        return Err(CalibrationError::RankDeficient { rank, columns: cols, iteration });
     }
     let mut qtb = b.clone();
     qr.q_tr_mul(&mut qtb);
     let top = qtb.rows(0, cols).into_owned();
-    let x = r
-        .solve_upper_triangular(&top)
-        .ok_or(CalibrationError::RankDeficient {
-            rank,
-            columns: cols,
-            iteration,
-        })?;
+    let x = r.solve_upper_triangular(&top).ok_or(CalibrationError::RankDeficient {
+        rank,
+        columns: cols,
+        iteration,
+    })?;
     Ok((x, r))
 }
 
@@ -197,10 +191,7 @@ pub fn calibrate(
     mut progress: Option<&mut dyn FnMut(&Progress)>,
 ) -> Result<CalibrationResult, CalibrationError> {
     check_options(options)?;
-    let mut xi = options
-        .initial
-        .clone()
-        .unwrap_or_else(|| model.nominal().clone());
+    let mut xi = options.initial.clone().unwrap_or_else(|| model.nominal().clone());
     model.check_parameters(&xi)?;
     measurements.check(model)?;
     let rows = measurements.rows();
@@ -214,10 +205,7 @@ pub fn calibrate(
             let mut dy = DVector::zeros(rows);
             assembler.assemble(&xi, measurements, &all, &mut w, &mut dy, None);
             if rows == 0 {
-                return Err(CalibrationError::TooFewEquations {
-                    rows,
-                    parameters: model.len(),
-                });
+                return Err(CalibrationError::TooFewEquations { rows, parameters: model.len() });
             }
             let s = select_independent_columns(&w, None, None)?;
             (s.kept.clone(), Some(s))
@@ -226,10 +214,7 @@ pub fn calibrate(
             let mut seen = vec![false; model.len()];
             for &i in indices {
                 if i >= model.len() || seen[i] {
-                    return Err(CalibrationError::ParameterIndex {
-                        index: i,
-                        count: model.len(),
-                    });
+                    return Err(CalibrationError::ParameterIndex { index: i, count: model.len() });
                 }
                 seen[i] = true;
             }
@@ -241,10 +226,7 @@ pub fn calibrate(
         return Err(CalibrationError::NothingIdentifiable);
     }
     if rows <= c {
-        return Err(CalibrationError::TooFewEquations {
-            rows,
-            parameters: c,
-        });
+        return Err(CalibrationError::TooFewEquations { rows, parameters: c });
     }
 
     let mut w = DMatrix::zeros(rows, c);
@@ -262,12 +244,7 @@ pub fn calibrate(
     };
     let lm = options.method == Method::LevenbergMarquardt;
     let mut lambda = options.initial_damping;
-    report(Progress {
-        iteration: 0,
-        cost,
-        step: 0.0,
-        damping: lm.then_some(lambda),
-    });
+    report(Progress { iteration: 0, cost, step: 0.0, damping: lm.then_some(lambda) });
 
     let mut iterations = 0;
     let mut converged = false;
@@ -295,23 +272,12 @@ pub fn calibrate(
             xi_try[j] += delta[k];
         }
         if xi_try.iter().any(|v| !v.is_finite()) {
-            return Err(CalibrationError::Diverged {
-                iteration: iterations,
-            });
+            return Err(CalibrationError::Diverged { iteration: iterations });
         }
-        assembler.assemble(
-            &xi_try,
-            measurements,
-            &columns,
-            &mut w_try,
-            &mut dy_try,
-            None,
-        );
+        assembler.assemble(&xi_try, measurements, &columns, &mut w_try, &mut dy_try, None);
         let cost_try = dy_try.norm_squared();
         if !cost_try.is_finite() {
-            return Err(CalibrationError::Diverged {
-                iteration: iterations,
-            });
+            return Err(CalibrationError::Diverged { iteration: iterations });
         }
         let accepted = !lm || cost_try <= cost;
         if accepted {
@@ -324,12 +290,7 @@ pub fn calibrate(
             if lm {
                 lambda = (lambda / 10.0).max(1e-15);
             }
-            report(Progress {
-                iteration: iterations,
-                cost,
-                step,
-                damping: lm.then_some(lambda),
-            });
+            report(Progress { iteration: iterations, cost, step, damping: lm.then_some(lambda) });
             if step <= options.step_tolerance || change <= options.cost_tolerance * cost {
                 converged = true;
                 break;
@@ -337,12 +298,7 @@ pub fn calibrate(
         } else {
             lambda *= 10.0;
             history.push(cost);
-            report(Progress {
-                iteration: iterations,
-                cost,
-                step: 0.0,
-                damping: Some(lambda),
-            });
+            report(Progress { iteration: iterations, cost, step: 0.0, damping: Some(lambda) });
             if lambda > 1e12 {
                 // no descent step left: a stationary point within rounding
                 converged = true;

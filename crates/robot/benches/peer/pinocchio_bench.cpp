@@ -13,7 +13,8 @@
 // Environment knobs: PEER_REPS (repetitions per measurement, default 7),
 // PEER_TARGET_MS (target wall time of one repetition, default 100),
 // PEER_MIN_CALLS (minimum calls per repetition, default 100000),
-// PEER_FILTER (only time measurements whose name contains this substring).
+// PEER_FILTER (only time measurements whose name contains this substring),
+// PEER_CSV (also write the results as CSV to this path).
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -185,7 +186,7 @@ static void check(const std::string &what, const Eigen::MatrixXd &got, const Eig
   const bool ok = err <= tol;
   if (!ok) ++g_failures;
   Eigen::IOFormat fmt(10, Eigen::DontAlignCols, ", ", "; ", "", "", "[", "]");
-  std::printf("check %-32s %s  max|err| = %.3e\n", what.c_str(), ok ? "OK  " : "FAIL", err);
+  std::printf("check %-44s %s  max|err| = %.3e\n", what.c_str(), ok ? "OK  " : "FAIL", err);
   std::printf("    got  %s\n", [&] { std::stringstream s; s << got.format(fmt); return s.str(); }().c_str());
   if (!ok) std::printf("    want %s\n", [&] { std::stringstream s; s << want.format(fmt); return s.str(); }().c_str());
 }
@@ -243,6 +244,25 @@ static void runChecks(Robot &rx90, Robot &puma, Robot &panda) {
     Eigen::MatrixXd Minv = pin::computeMinverse(m, data, q);
     Minv.triangularView<Eigen::StrictlyLower>() = Minv.transpose().triangularView<Eigen::StrictlyLower>();
     check(r->name + " M * Minv = I", M * Minv, Eigen::MatrixXd::Identity(m.nv, m.nv), 1e-8);
+    // Tool Jacobian (LOCAL_WORLD_ALIGNED): both code paths agree, and the linear rows match a
+    // central finite difference of the tool position.
+    pin::Data::Matrix6x J1 = pin::Data::Matrix6x::Zero(6, m.nv), J2 = J1;
+    pin::computeJointJacobians(m, data, q);
+    pin::getFrameJacobian(m, data, r->tool, pin::LOCAL_WORLD_ALIGNED, J1);
+    pin::computeFrameJacobian(m, data, q, r->tool, pin::LOCAL_WORLD_ALIGNED, J2);
+    check(r->name + " getFrameJacobian = computeFrameJacobian", J1, J2, 1e-12);
+    Eigen::MatrixXd Jfd(3, m.nv);
+    const double h = 1e-6;
+    for (int k = 0; k < m.nv; ++k) {
+      VecX qp = q, qm = q;
+      qp[k] += h;
+      qm[k] -= h;
+      pin::framesForwardKinematics(m, data, qp);
+      const Vec3 pp = data.oMf[r->tool].translation();
+      pin::framesForwardKinematics(m, data, qm);
+      Jfd.col(k) = (pp - data.oMf[r->tool].translation()) / (2 * h);
+    }
+    check(r->name + " tool J_lin(LWA) = finite diff", Eigen::MatrixXd(J1.topRows<3>()), Jfd, 1e-6);
   }
 }
 
@@ -279,7 +299,7 @@ static void timeIt(const std::string &name, const std::function<void(std::size_t
   std::sort(ns.begin(), ns.end());
   const double median = (reps % 2) ? ns[reps / 2] : 0.5 * (ns[reps / 2 - 1] + ns[reps / 2]);
   g_results.push_back({name, median, ns.front(), ns.back(), n});
-  std::printf("%-44s %10.1f %10.1f %10.1f %9ld\n", name.c_str(), median, ns.front(), ns.back(), n);
+  std::printf("%-48s %10.1f %10.1f %10.1f %9ld\n", name.c_str(), median, ns.front(), ns.back(), n);
   std::fflush(stdout);
 }
 
@@ -385,7 +405,15 @@ int main() {
   }
   std::printf("\n== timings: ns per call over 1000 random states; median / min / max of %ld reps ==\n",
               std::max(1L, envLong("PEER_REPS", 7)));
-  std::printf("%-44s %10s %10s %10s %9s\n", "name", "ns_per_call", "min", "max", "calls/rep");
+  std::printf("%-48s %10s %10s %10s %9s\n", "name", "ns_per_call", "min", "max", "calls/rep");
   for (const Robot *r : {&rx90, &puma, &panda}) benchRobot(*r);
+  if (const char *csv = std::getenv("PEER_CSV")) {
+    if (FILE *f = std::fopen(csv, "w")) {
+      std::fprintf(f, "name,ns_per_call_median,ns_min,ns_max,calls_per_rep\n");
+      for (const Result &r : g_results)
+        std::fprintf(f, "\"%s\",%.1f,%.1f,%.1f,%ld\n", r.name.c_str(), r.median, r.min, r.max, r.calls);
+      std::fclose(f);
+    }
+  }
   return 0;
 }

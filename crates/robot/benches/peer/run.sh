@@ -9,7 +9,9 @@
 #
 # Knobs (environment): KINESIGHT_PEER_DIR, PYTHON (default python3), CXX (default g++),
 # PEER_REPS (default 7), PEER_TARGET_MS (default 100), PEER_MIN_CALLS (default 100000),
+# PEER_RUNS (runs of the whole binary, default 3; a summary table aggregates them),
 # PEER_FILTER (substring of measurement names to run), PEER_FORCE_BUILD=1.
+# Results: $KINESIGHT_PEER_DIR/results/run-<k>.csv and summary.csv.
 set -euo pipefail
 
 PIN_VERSION="4.1.0"          # pulls libpinocchio==4.1.0 (and cmeel-boost ~=1.90.0, coal 3.x)
@@ -100,6 +102,37 @@ echo "prefix      \$P = $P"
 echo "python      $("$VENV/bin/python" --version 2>&1) ($VENV)"
 for p in "${pkgs[@]}"; do printf 'wheel       %s==%s\n' "$p" "$(installed_version "$p")"; done
 echo "binary      $BIN"
-echo "reps        ${PEER_REPS:-7} x ~${PEER_TARGET_MS:-100} ms (>= ${PEER_MIN_CALLS:-100000} calls each)"
+RUNS="${PEER_RUNS:-3}"
+echo "reps        ${PEER_REPS:-7} x ~${PEER_TARGET_MS:-100} ms (>= ${PEER_MIN_CALLS:-100000} calls each), $RUNS run(s) of the binary"
 echo
-exec "$BIN"
+RES="$PEER_DIR/results"
+mkdir -p "$RES"
+for ((k = 1; k <= RUNS; ++k)); do
+  echo "== run $k/$RUNS =="
+  # Checks are printed (and fail the script) on every run; the binary exits 1 on a failed check.
+  PEER_CSV="$RES/run-$k.csv" "$BIN"
+  echo
+done
+if ((RUNS > 1)); then
+  echo "== summary over $RUNS runs: ns_per_call = median of the per-run medians; min = min over all reps =="
+  "$VENV/bin/python" - "$RES" "$RUNS" <<'EOF'
+import csv, statistics, sys
+res, runs = sys.argv[1], int(sys.argv[2])
+rows = {}
+for k in range(1, runs + 1):
+    with open(f"{res}/run-{k}.csv") as f:
+        for r in csv.DictReader(f):
+            rows.setdefault(r["name"], []).append((float(r["ns_per_call_median"]), float(r["ns_min"])))
+with open(f"{res}/summary.csv", "w", newline="") as out:
+    w = csv.writer(out)
+    w.writerow(["name", "ns_per_call", "ns_min", "run_medians"])
+    print(f"{'name':<48} {'ns_per_call':>11} {'min':>9}  per-run medians")
+    for name, v in rows.items():
+        med = statistics.median(m for m, _ in v)
+        mn = min(x for _, x in v)
+        per = " ".join(f"{m:.0f}" for m, _ in v)
+        print(f"{name:<48} {med:>11.1f} {mn:>9.1f}  {per}")
+        w.writerow([name, f"{med:.1f}", f"{mn:.1f}", per])
+print(f"(CSV: {res}/summary.csv)")
+EOF
+fi

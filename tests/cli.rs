@@ -1,0 +1,96 @@
+//! End-to-end tests of the `kinesight` application: the robot commands, readable and JSON,
+//! against values from the book and Peter Corke's toolbox, and the errors users see.
+
+use std::process::{Command, Output};
+
+fn kinesight(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_kinesight")).args(args).output().expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = kinesight(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+#[test]
+fn fk_json_gives_the_book_pose() {
+    let v = json(&["robot", "fk", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2", "--json"]);
+    let p = numbers(&v["position"]);
+    let expected = [0.2606195106, 0.0261491731, 0.2141599277];
+    for (a, b) in p.iter().zip(expected) {
+        assert!((a - b).abs() < 1e-9, "{p:?}");
+    }
+}
+
+#[test]
+fn jacobian_json_gives_det_and_rank() {
+    let v = json(&[
+        "robot",
+        "jacobian",
+        "rx90",
+        "--q",
+        "0.1,-0.5,0.8,0.3,0.6,-0.2",
+        "--frame",
+        "link:3",
+        "--json",
+    ]);
+    assert!((v["determinant"].as_f64().unwrap() - 0.020865586178478626).abs() < 1e-12);
+    assert_eq!(v["rank"].as_u64(), Some(6));
+    // q = 0 is a wrist singularity (S5 = 0): rank 5.
+    let v = json(&["robot", "jacobian", "rx90", "--q", "0,0,0,0,0,0", "--json"]);
+    assert_eq!(v["rank"].as_u64(), Some(5));
+}
+
+#[test]
+fn dynamics_json_matches_rtb_accel() {
+    let v = json(&[
+        "robot",
+        "dynamics",
+        "puma560",
+        "--q",
+        "0,pi/4,pi,0,pi/4,0",
+        "--qd",
+        "0.1,0.2,0.8,0.2,0.5,1.0",
+        "--tau",
+        "1.0,3.2,1.8,0.1,0.7,4.6",
+        "--json",
+    ]);
+    let qdd = numbers(&v["qdd"]);
+    let expected = [-7.4102, -9.8432, -10.9694, -4.4314, -0.9881, 21.0228];
+    for (a, b) in qdd.iter().zip(expected) {
+        assert!((a - b).abs() < 1e-4, "{qdd:?}");
+    }
+    let g = numbers(&v["gravity_torques"]);
+    assert!((g[1] - 31.6399).abs() < 1e-4);
+}
+
+#[test]
+fn readable_output_names_the_robot() {
+    let out = kinesight(&["robot", "info", "panda"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("Franka Panda: 7 joints"), "{text}");
+    let out = kinesight(&["robot", "fk", "puma560", "--q", "0,90deg,-90deg,0,0,0"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("0.020300, -0.150050, 1.535430"), "{text}");
+}
+
+#[test]
+fn bad_input_fails_with_a_clear_message() {
+    let out = kinesight(&["robot", "fk", "rx90", "--q", "0,0,0"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("expected 6 joint values, got 3"), "{err}");
+    let out = kinesight(&["robot", "info", "no-such-robot"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("unknown robot `no-such-robot`") && err.contains("rx90"), "{err}");
+    let out = kinesight(&["robot", "fk", "rx90", "--q", "0,0,zero,0,0,0"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8(out.stderr).unwrap().contains("`zero` is not a number"));
+}
