@@ -1,7 +1,7 @@
 //! The identification model: the regressor W(q, qd, qdd) with `W chi = Gamma`, linear in the
 //! standard parameters (section 1.6, built by the unit-parameter Newton-Euler of [1.170]).
 
-use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
+use nalgebra::{DMatrix, Vector3, Vector6};
 
 use crate::{DynamicsData, JointType, Robot, RobotError};
 
@@ -99,49 +99,56 @@ impl Robot {
         // Kinematic pass only: velocities and accelerations of every link, in its frame.
         self.link_accelerations(qd, Some(qdd), &self.base_gravity(), data);
         w.fill(0.0);
+        // Joint i's unit motion screw [v; omega] carried into frame j (for i <= j):
+        // tau_i = sum_{j >= i} s_i^(j) . wrench_j, the power form of [1.131]-[1.134], so each
+        // pair costs one 6-vector transform instead of carrying ten wrenches down the chain.
+        let axes = &mut data.u_vectors;
         for j in 0..n {
+            let (r, pos) = (&data.rotation[j], &data.position[j]);
+            for axis in axes.iter_mut().take(j) {
+                let v = axis.fixed_rows::<3>(0) + axis.fixed_rows::<3>(3).cross(pos);
+                let lin = r.tr_mul(&v);
+                let ang = r.tr_mul(&axis.fixed_rows::<3>(3).into_owned());
+                *axis = Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z);
+            }
+            axes[j] = match self.joints()[j].joint_type {
+                JointType::Revolute => Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+                JointType::Prismatic => Vector6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+            };
             let (wv, wd, vd) = (data.omega[j], data.omega_dot[j], data.accel[j]);
-            // d(F, M)/dK for K = [XX XY XZ YY YZ ZZ MX MY MZ M] ([1.129]-[1.130]).
-            let mut f = SMatrix::<f64, 3, 10>::zeros();
-            let mut m = SMatrix::<f64, 3, 10>::zeros();
-            let unit_tensors: [Matrix3<f64>; 6] = [
-                Matrix3::new(1., 0., 0., 0., 0., 0., 0., 0., 0.),
-                Matrix3::new(0., 1., 0., 1., 0., 0., 0., 0., 0.),
-                Matrix3::new(0., 0., 1., 0., 0., 0., 1., 0., 0.),
-                Matrix3::new(0., 0., 0., 0., 1., 0., 0., 0., 0.),
-                Matrix3::new(0., 0., 0., 0., 0., 1., 0., 1., 0.),
-                Matrix3::new(0., 0., 0., 0., 0., 0., 0., 0., 1.),
+            // d(F, M)/dK for K = [XX XY XZ YY YZ ZZ MX MY MZ M] ([1.129]-[1.130]): the tensor
+            // parameters only give moments, M only a force.
+            let (w1, w2, w3) = (wv.x, wv.y, wv.z);
+            let (a1, a2, a3) = (wd.x, wd.y, wd.z);
+            // E_ab wd + w x (E_ab w) for the unit symmetric tensors E_XX, E_XY, ..., E_ZZ.
+            let mut moments = [
+                Vector3::new(a1, w1 * w3, -w1 * w2),
+                Vector3::new(a2 - w1 * w3, a1 + w2 * w3, w1 * w1 - w2 * w2),
+                Vector3::new(a3 + w1 * w2, w3 * w3 - w1 * w1, a1 - w2 * w3),
+                Vector3::new(-w2 * w3, a2, w1 * w2),
+                Vector3::new(w2 * w2 - w3 * w3, a3 - w1 * w2, a2 + w1 * w3),
+                Vector3::new(w2 * w3, -w1 * w3, a3),
+                Vector3::zeros(),
+                Vector3::zeros(),
+                Vector3::zeros(),
             ];
-            for (k, jt) in unit_tensors.iter().enumerate() {
-                m.set_column(k, &(jt * wd + wv.cross(&(jt * wv))));
-            }
-            for k in 0..3 {
-                let e = Vector3::ith(k, 1.0);
-                f.set_column(6 + k, &(wd.cross(&e) + wv.cross(&wv.cross(&e))));
-                m.set_column(6 + k, &e.cross(&vd));
-            }
-            f.set_column(9, &vd);
-            // Carry the ten unit wrenches down to every joint i <= j ([1.131]-[1.133]).
+            // MS columns: U e_k (U = hat(wd) + hat(w) hat(w), [1.127]) and e_k x vd.
+            let u = kinesight_spatial::skew(&wd) + kinesight_spatial::skew(&wv).pow(2);
+            let forces =
+                [u.column(0).into_owned(), u.column(1).into_owned(), u.column(2).into_owned(), vd];
+            moments[6] = Vector3::new(0.0, -vd.z, vd.y);
+            moments[7] = Vector3::new(vd.z, 0.0, -vd.x);
+            moments[8] = Vector3::new(-vd.y, vd.x, 0.0);
             let column = j * p;
-            for i in (0..=j).rev() {
-                if i < j {
-                    let r = &data.rotation[i + 1];
-                    let pos = &data.position[i + 1];
-                    f = r * f;
-                    m = r * m;
-                    for k in 0..10 {
-                        let fk = f.column(k).into_owned();
-                        let mk = m.column(k) + pos.cross(&fk);
-                        m.set_column(k, &mk);
-                    }
+            for (i, axis) in axes.iter().enumerate().take(j + 1) {
+                let (lin, ang) = (axis.fixed_rows::<3>(0), axis.fixed_rows::<3>(3));
+                for k in 0..6 {
+                    w[(i, column + k)] = ang.dot(&moments[k]);
                 }
-                let joint_type = self.joints()[i].joint_type;
-                for k in 0..10 {
-                    w[(i, column + k)] = match joint_type {
-                        JointType::Revolute => m[(2, k)],
-                        JointType::Prismatic => f[(2, k)],
-                    };
+                for k in 0..3 {
+                    w[(i, column + 6 + k)] = lin.dot(&forces[k]) + ang.dot(&moments[6 + k]);
                 }
+                w[(i, column + 9)] = lin.dot(&forces[3]);
             }
             let mut c = column + 10;
             if layout.rotor_inertia {
