@@ -20,15 +20,28 @@
 //! r = 0.0
 //! limits = ["-160deg", "160deg"] # optional
 //!
+//! [joints.inertia]               # optional, link j: Khalil's standard parameters about O_j in R_j
+//! xx = 0.1                       #   xx xy xz yy yz zz mx my mz m (xy = -∫xy dm, etc.)
+//! # or: mass = 2.0, com = [x, y, z], inertia_com = [xx, yy, zz, xy, yz, xz] (tensor entries about
+//! # the centre of mass), in the description's link frame (the DH frame for convention = "dh")
+//!
+//! [joints.drive]                 # optional, joint j: joint-side values ...
+//! ia = 0.5                       #   rotor inertia; fs = Coulomb (or [at qd > 0, at qd < 0]);
+//! fv = 0.1                       #   fv = viscous; offset = torque offset; gear_ratio = N
+//! # ... or motor-side ones (Peter Corke's Jm, B, Tc): motor_inertia, motor_viscous,
+//! # motor_coulomb = [Tc+, Tc-] with gear_ratio: Ia = N^2 Jm, Fv = N^2 B, Coulomb |N| Tc
+//!
 //! [encoder]                      # optional: q = Kc qc + q0
 //! kc = [[...], ...]              # n x n, or `gains = [...]` for a diagonal Kc
 //! q0 = [...]
+//!
+//! gravity = [0.0, 0.0, -9.81]    # optional, in the world frame (top level, before any table)
 //! ```
 //!
 //! Angles (and every other number) may be written as numbers (radians, metres) or as strings:
 //! `"pi/2"`, `"-3*pi/4"`, `"90deg"`. Unknown fields are errors, so a typo never passes silently.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use kinesight_spatial::Pose;
 use nalgebra::{DMatrix, DVector, Rotation3, Translation3, Vector3};
@@ -155,9 +168,13 @@ pub fn parse_number(text: &str) -> Option<f64> {
 #[serde(deny_unknown_fields)]
 struct RobotFile {
     name: String,
+    /// Free text for the file's readers; not used by the models.
     #[serde(default)]
+    #[allow(dead_code)]
     description: Option<String>,
+    /// Where the parameters come from; not used by the models.
     #[serde(default)]
+    #[allow(dead_code)]
     source: Option<String>,
     #[serde(default)]
     convention: Convention,
@@ -430,7 +447,6 @@ impl Convention {
 
 fn build(file: RobotFile, path: &Path) -> Result<Robot, RobotError> {
     let fields = Fields { path };
-    let _ = (&file.description, &file.source);
     if file.joints.is_empty() {
         return Err(fields.error("joints", "a robot needs at least one joint"));
     }
@@ -733,9 +749,4 @@ fn encoder(fields: &Fields, entry: &EncoderEntry, n: usize) -> Result<EncoderMap
         );
     }
     Ok(EncoderMap { kc, q0 })
-}
-
-/// The path used in error messages for descriptions parsed from strings.
-pub fn in_memory() -> PathBuf {
-    PathBuf::from("<string>")
 }
