@@ -104,12 +104,29 @@ impl LinkInertia {
     /// `MS_a = R MS + M p`.
     pub fn transformed(&self, rotation: &Matrix3<f64>, p: &Vector3<f64>) -> Self {
         let c = rotation * self.first_moment();
-        let j = rotation * self.inertia_tensor() * rotation.transpose()
-            + (Matrix3::identity() * p.dot(p) - p * p.transpose()) * self.m
-            + Matrix3::identity() * (2.0 * p.dot(&c))
-            - p * c.transpose()
-            - c * p.transpose();
-        Self::from_tensor(self.m, c + p * self.m, &j)
+        // R J R^T, of which only the six distinct entries of the symmetric result are formed.
+        let a = rotation * self.inertia_tensor();
+        let r = rotation;
+        let rjr = |i: usize, j: usize| {
+            a[(i, 0)] * r[(j, 0)] + a[(i, 1)] * r[(j, 1)] + a[(i, 2)] * r[(j, 2)]
+        };
+        // Parallel-axis terms: M (p.p) + 2 p.c on the diagonal, minus p_i q_j + c_i p_j with
+        // q = M p + c (symmetric in i, j).
+        let diagonal = self.m * p.dot(p) + 2.0 * p.dot(&c);
+        let q = p * self.m + c;
+        let shift = |i: usize, j: usize| p[i] * q[j] + c[i] * p[j];
+        Self {
+            xx: rjr(0, 0) + diagonal - shift(0, 0),
+            xy: rjr(0, 1) - shift(0, 1),
+            xz: rjr(0, 2) - shift(0, 2),
+            yy: rjr(1, 1) + diagonal - shift(1, 1),
+            yz: rjr(1, 2) - shift(1, 2),
+            zz: rjr(2, 2) + diagonal - shift(2, 2),
+            mx: q.x,
+            my: q.y,
+            mz: q.z,
+            m: self.m,
+        }
     }
 
     /// The sum of two bodies expressed in the same frame.
