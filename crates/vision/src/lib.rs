@@ -1,0 +1,36 @@
+//! Image processing for visual servoing: AprilTag detection, pose estimation, hand-eye
+//! calibration and region moments.
+//!
+//! * [`apriltag`]: one detector interface ([`TagDetector`]) with two backends, the AprilTag 3 C
+//!   library ([`CTagDetector`]) and kornia-apriltag ([`KorniaTagDetector`], feature `kornia`).
+//! * [`pose`]: planar pose from a tag's 4 corners with both solutions of the planar ambiguity
+//!   (IPPE on the homography, refined by virtual visual servoing); general PnP from 2-D/3-D
+//!   correspondences (DLT for non-planar points, IPPE for planar ones, RANSAC, VVS) with a pose
+//!   covariance.
+//! * [`handeye`]: eye-in-hand and eye-to-hand calibration (Tsai-Lenz, Park-Martin, then a joint
+//!   nonlinear refinement).
+//! * [`moments`]: thresholding, connected components and region moments up to order 3.
+//! * [`image`](mod@image): 8-bit gray images, loaded from PNG and JPEG files.
+//!
+//! Conventions (those of the whole project): pixel centres at integer coordinates (OpenCV's;
+//! every backend is converted at its boundary); poses are `kinesight_spatial::Pose` named for
+//! what they map (`camera_from_object` is ViSP's `cMo`); SI units and radians.
+
+#![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN along with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod apriltag;
+mod error;
+pub mod handeye;
+pub mod image;
+pub mod moments;
+pub mod pose;
+
+#[cfg(feature = "kornia")]
+pub use apriltag::KorniaTagDetector;
+pub use apriltag::{
+    Backend, CTagDetector, DetectorConfig, TagDetection, TagDetector, TagFamily, new_detector,
+};
+pub use error::{Error, PoseError};
+pub use image::{GrayImage, JpegDecoder, load_gray, load_gray_with};
