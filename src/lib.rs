@@ -3,5 +3,6 @@
 //! This crate is the application and a facade over the layer crates:
 //! `kinesight::spatial` (SE(3)/SO(3)), `kinesight::robot` (serial chains and their models).
 
+pub use kinesight_identify as identify;
 pub use kinesight_robot as robot;
 pub use kinesight_spatial as spatial;

@@ -1,5 +1,6 @@
 //! `kinesight`: the command-line application.
 
+mod identify_command;
 mod robot_command;
 
 use clap::{Parser, Subcommand};
@@ -19,12 +20,16 @@ enum Command {
         #[command(subcommand)]
         command: robot_command::RobotCommand,
     },
+    /// Dynamic identification from a joint log: base parameters with relative standard
+    /// deviations, residuals, and optionally the physically consistent fit.
+    Identify(identify_command::IdentifyArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Robot { command } => robot_command::run(command),
+        Command::Identify(args) => identify_command::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

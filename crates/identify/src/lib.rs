@@ -13,3 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod calibration;
+
+// Dynamic identification: base inertial parameters (section 1.5.3) and identification (1.6).
+pub mod base_parameters;
+pub mod identification;

@@ -10,9 +10,10 @@
 
 use std::process::{Command, ExitCode};
 
-/// Debian packages the workspace's crates need to build or run (none yet: the robot and spatial
-/// layers are pure Rust; the vision layer will add libopencv-dev, clang and libclang-dev).
-const APT_PACKAGES: &[&str] = &[];
+/// Debian packages the workspace's crates need to build or run: OpenBLAS for clarabel's
+/// semidefinite cones (kinesight-identify's physically consistent identification). A C compiler
+/// and the Rust toolchain are assumed (cargo itself runs this).
+const APT_PACKAGES: &[&str] = &["libopenblas-dev"];
 
 /// The main job: what `cargo xtask run` runs when no arguments are given.
 const MAIN_JOB: &[&[&str]] = &[
