@@ -1,5 +1,6 @@
 //! `kinesight`: the command-line application.
 
+mod detect_command;
 mod identify_command;
 mod robot_command;
 
@@ -23,6 +24,8 @@ enum Command {
     /// Dynamic identification from a joint log: base parameters with relative standard
     /// deviations, residuals, and optionally the physically consistent fit.
     Identify(identify_command::IdentifyArgs),
+    /// AprilTag detection in images: ids, corners and, with a camera, both pose solutions.
+    Detect(detect_command::DetectArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -30,6 +33,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Robot { command } => robot_command::run(command),
         Command::Identify(args) => identify_command::run(args),
+        Command::Detect(args) => detect_command::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -94,3 +94,20 @@ fn bad_input_fails_with_a_clear_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8(out.stderr).unwrap().contains("`zero` is not a number"));
 }
+
+/// `kinesight detect` on ViSP's AprilTag.png: 12 tags 36h11, with both backends.
+#[test]
+fn detect_finds_the_twelve_tags() {
+    let root = std::env::var("KINESIGHT_TESTDATA")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata").into());
+    let image = format!("{root}/visp-images-apriltag/AprilTag/AprilTag.png");
+    if !std::path::Path::new(&image).exists() {
+        eprintln!("SKIPPED: test data not found at {image}; set KINESIGHT_TESTDATA");
+        return;
+    }
+    for backend in ["c", "kornia"] {
+        let v = json(&["detect", &image, "--family", "36h11", "--backend", backend, "--json"]);
+        let tags = v["images"][0]["tags"].as_array().unwrap();
+        assert_eq!(tags.len(), 12, "{backend}");
+    }
+}
