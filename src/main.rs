@@ -3,6 +3,7 @@
 mod detect_command;
 mod identify_command;
 mod robot_command;
+mod run_command;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +27,8 @@ enum Command {
     Identify(identify_command::IdentifyArgs),
     /// AprilTag detection in images: ids, corners and, with a camera, both pose solutions.
     Detect(detect_command::DetectArgs),
+    /// Run a visual-servoing scenario file (feature-level today) and report the convergence.
+    Run(run_command::RunArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -34,6 +37,7 @@ fn main() -> std::process::ExitCode {
         Command::Robot { command } => robot_command::run(command),
         Command::Identify(args) => identify_command::run(args),
         Command::Detect(args) => detect_command::run(args),
+        Command::Run(args) => run_command::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -111,3 +111,13 @@ fn detect_finds_the_twelve_tags() {
         assert_eq!(tags.len(), 12, "{backend}");
     }
 }
+
+/// `kinesight run --scenario` on ViSP's adaptive-gain IBVS case: 92 iterations as ViSP.
+#[test]
+fn run_reproduces_the_visp_adaptive_gain_scenario() {
+    let scenario =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/crates/servo/scenarios/v03_ibvs_adaptive_gain.toml");
+    let v = json(&["run", "--scenario", scenario, "--json"]);
+    assert_eq!(v["converged"].as_bool(), Some(true), "{v}");
+    assert_eq!(v["iterations"].as_u64(), Some(92), "{v}");
+}
