@@ -1,5 +1,5 @@
-//! Dynamic models of the Puma 560 (RTB's parameters, friction and rotor inertia on) and the
-//! RX-90-type Panda: inverse dynamics, gravity, inertia matrix, both direct models, with a
+//! Dynamic models of the Puma 560 (RTB's parameters, friction and rotor inertia on), the RX-90
+//! (illustrative parameters) and the Panda (Gaz et al.'s): inverse dynamics, gravity, inertia matrix, both direct models, with a
 //! reused workspace over 1000 random states.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -22,8 +22,7 @@ fn states(dof: usize) -> Vec<State> {
 
 fn bench(c: &mut Criterion) {
     let options = DynamicsOptions::default();
-    {
-        let name = "puma560";
+    for name in ["puma560", "rx90", "panda"] {
         let robot = description::load(name).unwrap();
         let states = states(robot.dof());
         let mut data = robot.dynamics_data();
