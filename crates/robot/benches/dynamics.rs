@@ -1,6 +1,6 @@
 //! Dynamic models of the Puma 560 (RTB's parameters, friction and rotor inertia on), the RX-90
-//! (illustrative parameters) and the Panda (Gaz et al.'s): inverse dynamics, gravity, inertia matrix, both direct models, with a
-//! reused workspace over 1000 random states.
+//! (illustrative parameters) and the Panda (Gaz et al.'s): inverse dynamics, gravity, inertia
+//! matrix, both direct models, regressor, Coriolis matrix; a reused workspace, 1000 random states.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinesight_robot::{DynamicsOptions, description};
