@@ -4,11 +4,13 @@
 //! (SE(3)/SO(3)), `kinesight::robot` (serial chains and their models), `kinesight::identify`
 //! (calibration and identification), `kinesight::camera` (camera models and files) and
 //! `kinesight::vision` (AprilTags, pose, hand-eye, moments) and `kinesight::servo` (visual
-//! features, interaction matrices, tasks and control laws).
+//! features, interaction matrices, tasks and control laws), `kinesight::trajectory` (profiles,
+//! online jerk-limited motion, task-space paths, kinodynamic and time-optimal planning).
 
 pub use kinesight_camera as camera;
 pub use kinesight_identify as identify;
 pub use kinesight_robot as robot;
 pub use kinesight_servo as servo;
 pub use kinesight_spatial as spatial;
+pub use kinesight_trajectory as trajectory;
 pub use kinesight_vision as vision;

@@ -2,6 +2,7 @@
 
 mod detect_command;
 mod identify_command;
+mod plan_command;
 mod robot_command;
 mod run_command;
 
@@ -29,6 +30,8 @@ enum Command {
     Detect(detect_command::DetectArgs),
     /// Run a visual-servoing scenario file (feature-level today) and report the convergence.
     Run(run_command::RunArgs),
+    /// Plan a joint trajectory to a goal (quintic, trapezoidal, smoothed or jerk-limited).
+    Plan(plan_command::PlanArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -38,6 +41,7 @@ fn main() -> std::process::ExitCode {
         Command::Identify(args) => identify_command::run(args),
         Command::Detect(args) => detect_command::run(args),
         Command::Run(args) => run_command::run(args),
+        Command::Plan(args) => plan_command::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -121,3 +121,23 @@ fn run_reproduces_the_visp_adaptive_gain_scenario() {
     assert_eq!(v["converged"].as_bool(), Some(true), "{v}");
     assert_eq!(v["iterations"].as_u64(), Some(92), "{v}");
 }
+
+/// `kinesight plan`: the book's three-joint trapezoidal example, T = 2.233333 s.
+#[test]
+fn plan_gives_the_book_trapezoid_duration() {
+    let v = json(&[
+        "plan",
+        "--robot",
+        "planar3r",
+        "--goal",
+        "1.2,-0.6,2.0",
+        "--profile",
+        "trapezoidal",
+        "--max-velocity",
+        "1,2,1.5",
+        "--max-acceleration",
+        "5,0.5,3",
+        "--json",
+    ]);
+    assert!((v["duration"].as_f64().unwrap() - 2.233333).abs() < 1e-6, "{v}");
+}

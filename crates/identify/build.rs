@@ -1,5 +1,6 @@
-//! Links the system OpenBLAS (BLAS + LAPACK) that clarabel's semidefinite cones need, when the
-//! `sdp` feature is on. Debian/Ubuntu: `apt-get install libopenblas-dev`.
+//! Checks that the system OpenBLAS (BLAS + LAPACK) that clarabel's semidefinite cones need is
+//! installed, when the `sdp` feature is on, and says how to install it if not (openblas-src links
+//! it). Debian/Ubuntu: `apt-get install libopenblas-dev`.
 
 use std::path::Path;
 
@@ -31,10 +32,8 @@ fn main() {
             .any(|f| Path::new(d).join(f).exists())
     });
     match found {
-        Some(dir) => {
-            println!("cargo:rustc-link-search=native={dir}");
-            println!("cargo:rustc-link-lib=openblas");
-        }
+        // The link itself comes from openblas-src (feature "system"), through clarabel.
+        Some(_) => {}
         None => panic!(
             "kinesight-identify (feature `sdp`): the OpenBLAS library was not found in {dirs:?}. \
              Install it (Debian/Ubuntu: `apt-get install libopenblas-dev`, or `cargo xtask install`), \

@@ -1,0 +1,88 @@
+//! Time-optimal parameterisation of the 6-dof Puma 560 benchmark path (100 grid points, torque
+//! and velocity limits of Table 4.5): prints our traversal time and timings, and writes the
+//! grid and path coefficients to a text file for the TOPP-RA comparison
+//! (`benches/peer/compare_toppra.py`).
+//!
+//! `cargo run --release -p kinesight-trajectory --example topp_peer -- OUT.txt [interpolation|collocation]`
+
+#![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
+
+use kinesight_robot::description;
+use kinesight_trajectory::topp::{
+    Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions, parameterize,
+};
+use std::io::Write;
+use std::time::Instant;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let out = args.next().unwrap_or_else(|| "topp_problem.txt".into());
+    let scheme = match args.next().as_deref() {
+        Some("collocation") => Discretization::Collocation,
+        _ => Discretization::Interpolation,
+    };
+    let robot = description::load("puma560").expect("puma560");
+    let path = SplinePath::through(&[
+        vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
+        vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
+        vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
+        vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
+    ])
+    .unwrap();
+    let torque = vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
+    let velocity = vec![6.5, 6.5, 6.5, 4.5, 4.5, 4.5];
+    let limits = ToppLimits {
+        max_torque: torque.clone(),
+        max_velocity: Some(velocity.clone()),
+        max_acceleration: None,
+    };
+    let tolerance =
+        std::env::var("TOPP_TOLERANCE").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-9);
+    let options = ToppOptions { discretization: scheme, tolerance, ..ToppOptions::default() };
+    let runs = 30;
+    let points: usize = std::env::var("KT_POINTS").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let (mut t_dyn, mut t_solve) = (Vec::new(), Vec::new());
+    let mut result = None;
+    for _ in 0..runs {
+        let start = Instant::now();
+        let d = PathDynamics::compute(&robot, &path, points).unwrap();
+        let mid = Instant::now();
+        let sol = parameterize(&d, &limits, &options).unwrap();
+        t_dyn.push((mid - start).as_secs_f64() * 1e3);
+        t_solve.push(mid.elapsed().as_secs_f64() * 1e3);
+        result = Some((d, sol));
+    }
+    let (d, sol) = result.unwrap();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "ours ({scheme:?}): T = {:.9} s, clarabel iterations {}",
+        sol.duration, sol.iterations
+    );
+    println!(
+        "ours: path dynamics {:.3} ms (min {:.3}), SOCP {:.3} ms (min {:.3}), total {:.3} ms, over {runs} runs",
+        mean(&t_dyn),
+        min(&t_dyn),
+        mean(&t_solve),
+        min(&t_solve),
+        mean(&t_dyn) + mean(&t_solve)
+    );
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
+    let n = 6;
+    writeln!(f, "{} {} {:?}", d.grid.len(), n, scheme).unwrap();
+    writeln!(f, "{}", torque.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")).unwrap();
+    writeln!(f, "{}", velocity.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" "))
+        .unwrap();
+    writeln!(f, "{:.17e}", sol.duration).unwrap();
+    for k in 0..d.grid.len() {
+        let r = k * n..(k + 1) * n;
+        let row: Vec<String> = std::iter::once(d.grid[k])
+            .chain(d.qs[r.clone()].iter().cloned())
+            .chain(d.m[r.clone()].iter().cloned())
+            .chain(d.beta[r.clone()].iter().cloned())
+            .chain(d.g[r].iter().cloned())
+            .map(|x| format!("{x:.17e}"))
+            .collect();
+        writeln!(f, "{}", row.join(" ")).unwrap();
+    }
+}

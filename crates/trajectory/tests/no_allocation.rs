@@ -1,0 +1,78 @@
+//! The online jerk-limited step allocates nothing: a counting global allocator sees no
+//! allocation over planning, replanning and continuing cycles once the generator exists.
+
+use kinesight_trajectory::JointTrajectory;
+use kinesight_trajectory::otg::{
+    DofLimits, DofState, JerkLimitedTrajectory, OnlineGenerator, OtgInput, OtgStatus, Planner,
+};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Only the test's own thread is counted (the harness allocates on its threads).
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn online_cycles_and_plans_do_not_allocate() {
+    let mut inp = OtgInput::new(6, DofLimits::symmetric(1.0, 2.0, 10.0));
+    for i in 0..6 {
+        inp.current[i] = DofState::new(0.1 * i as f64, 0.2, -0.3);
+        inp.target[i] = DofState::new(1.0 - 0.3 * i as f64, 0.0, 0.0);
+    }
+    let mut generator = OnlineGenerator::new(6, 0.001).unwrap();
+    let mut planner = Planner::new(6);
+    let mut traj = JerkLimitedTrajectory::new(6);
+    let mut next = vec![DofState::default(); 6];
+    // warm up: the first plan sizes every buffer
+    generator.update(&inp, &mut next).unwrap();
+    planner.plan(&inp, &mut traj).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    for k in 0..2000 {
+        if k % 100 == 0 {
+            // a new target every 100 cycles: a full replan
+            for (i, t) in inp.target.iter_mut().enumerate() {
+                t.position = ((k / 100 + i) as f64 * 0.37).sin();
+            }
+        }
+        if generator.update(&inp, &mut next).unwrap() == OtgStatus::Working {
+            inp.current.copy_from_slice(&next);
+        }
+        planner.plan(&inp, &mut traj).unwrap();
+        std::hint::black_box(traj.duration());
+    }
+    COUNTING.with(|c| c.set(false));
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    assert_eq!(after - before, 0, "allocations in the online loop");
+    assert!(generator.replans() >= 20);
+}
