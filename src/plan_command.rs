@@ -95,15 +95,15 @@ fn check_configuration(robot: &Robot, what: &str, q: &[f64]) -> anyhow::Result<(
         bail!("--{what}: value {} is not finite", i + 1);
     }
     for (i, (joint, &v)) in robot.joints().iter().zip(q).enumerate() {
-        if let Some(l) = joint.limits {
-            if !l.contains(v) {
-                bail!(
-                    "--{what}: joint {} = {v} is outside its limits [{}, {}]",
-                    i + 1,
-                    l.lower,
-                    l.upper
-                );
-            }
+        if let Some(l) = joint.limits
+            && !l.contains(v)
+        {
+            bail!(
+                "--{what}: joint {} = {v} is outside its limits [{}, {}]",
+                i + 1,
+                l.lower,
+                l.upper
+            );
         }
     }
     Ok(())
