@@ -47,7 +47,9 @@ impl Robot {
                 Placement::RotXTransX { cos_alpha, sin_alpha, d } => {
                     let y = rotation.column(1).into_owned();
                     let z = rotation.column(2).into_owned();
-                    translation += rotation.column(0) * d;
+                    if d != 0.0 {
+                        translation += rotation.column(0) * d;
+                    }
                     rotation.set_column(1, &(y * cos_alpha + z * sin_alpha));
                     rotation.set_column(2, &(z * cos_alpha - y * sin_alpha));
                 }
@@ -63,11 +65,16 @@ impl Robot {
             let y = rotation.column(1).into_owned();
             rotation.set_column(0, &(x * c + y * s));
             rotation.set_column(1, &(y * c - x * s));
-            translation += rotation.column(2) * r;
+            if r != 0.0 {
+                translation += rotation.column(2) * r;
+            }
             *out = pose(&rotation, &translation);
         }
         let flange = pose(&rotation, &translation);
-        data.world_from_tool = flange * self.tool;
+        // Most tables put the tool at the flange; skip the product then (12 comparisons are
+        // cheaper than the 36 products).
+        data.world_from_tool =
+            if self.tool == Pose::identity() { flange } else { flange * self.tool };
         Ok(&data.world_from_tool)
     }
 

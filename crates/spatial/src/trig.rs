@@ -15,7 +15,11 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     const PIO2_1: f64 = 1.570_796_326_734_125_6;
     const PIO2_2: f64 = 6.077_100_506_303_965_98e-11;
     const PIO2_3: f64 = 2.022_266_248_711_166_46e-21;
-    let k = (x * std::f64::consts::FRAC_2_PI).round();
+    // Nearest integer by the 1.5 * 2^52 trick: f64::round is a libm call on baseline x86-64
+    // (no SSE4.1), which cost as much as the rest. Exact for |y| < 2^51; ties go to even, which
+    // is as good for the reduction.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let k = (x * std::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let z = r * r;
     // fdlibm __kernel_sin and __kernel_cos on |r| <= pi/4.
