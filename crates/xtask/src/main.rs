@@ -33,6 +33,8 @@ const MAIN_JOB: &[&[&str]] = &[
         "--tau",
         "1.0,3.2,1.8,0.1,0.7,4.6",
     ],
+    &["run", "--scenario", "crates/servo/scenarios/v03_ibvs_adaptive_gain.toml"],
+    &["plan", "--robot", "rx90", "--goal", "0.5,-0.3,0.4,0.2,0.1,0.6", "--profile", "jerk-limited"],
 ];
 
 fn main() -> ExitCode {
