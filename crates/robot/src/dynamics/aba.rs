@@ -136,7 +136,7 @@ impl Robot {
             }
         }
         // Pass 3: accelerations, base to tip; gravity as a base acceleration -g.
-        let g = if options.gravity { self.base_gravity() } else { Vector3::zeros() };
+        let g = self.gravity_for(options);
         let mut a_parent = Vector6::new(-g.x, -g.y, -g.z, 0.0, 0.0, 0.0);
         for i in 0..n {
             let s = axis(self.joints()[i].joint_type);

@@ -83,22 +83,28 @@ impl Robot {
         self.check_state(&[("q", q), ("qd", qd), ("tau", tau)])?;
         self.check_dynamics_data(data)?;
         self.local_transforms(q, data);
-        let gravity = if options.gravity { self.base_gravity() } else { Vector3::zeros() };
+        let gravity = self.gravity_for(options);
         let wrench = tool_wrench.map(|w| self.tool_wrench_in_last_frame(w));
         self.newton_euler(qd, None, &gravity, wrench, options, data);
         self.composite_inertia_matrix(options.rotor_inertia, data);
         for (i, t) in tau.iter().enumerate() {
             data.qdd[i] = t - data.tau[i];
         }
-        data.factor.copy_from(&data.inertia);
-        if !cholesky_in_place(&mut data.factor) {
-            return Err(RobotError::Structure(
-                "the inertia matrix is not positive definite (check the inertial parameters)"
-                    .into(),
-            ));
-        }
+        factor_inertia(data)?;
         cholesky_solve_in_place(&data.factor, &mut data.qdd);
         Ok(&data.qdd)
+    }
+}
+
+/// Factors `data.inertia` into `data.factor` (Cholesky), or says why it cannot.
+pub(crate) fn factor_inertia(data: &mut DynamicsData) -> Result<(), RobotError> {
+    data.factor.copy_from(&data.inertia);
+    if cholesky_in_place(&mut data.factor) {
+        Ok(())
+    } else {
+        Err(RobotError::Structure(
+            "the inertia matrix is not positive definite (check the inertial parameters)".into(),
+        ))
     }
 }
 

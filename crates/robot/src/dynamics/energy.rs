@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3};
 
-use super::crba::{cholesky_in_place, cholesky_solve_in_place};
+use super::crba::{cholesky_solve_in_place, factor_inertia};
 use crate::{DynamicsData, DynamicsOptions, Frame, JointType, KinematicsData, Robot, RobotError};
 
 impl Robot {
@@ -124,12 +124,7 @@ impl Robot {
     ) -> Result<Matrix6<f64>, RobotError> {
         self.jacobian(q, kinematics, expressed_in)?;
         self.inertia_matrix(q, DynamicsOptions::default(), data)?;
-        data.factor.copy_from(&data.inertia);
-        if !cholesky_in_place(&mut data.factor) {
-            return Err(RobotError::Structure(
-                "the inertia matrix is not positive definite".into(),
-            ));
-        }
+        factor_inertia(data)?;
         let j = &kinematics.jacobian;
         // X = A^-1 J^T, one column at a time.
         let mut column = std::mem::take(&mut data.scalars);

@@ -120,6 +120,12 @@ impl Robot {
         self.base.rotation.inverse_transform_vector(&self.gravity)
     }
 
+    /// The base-frame gravity the options ask for (zero with `gravity: false`).
+    #[inline]
+    pub(crate) fn gravity_for(&self, options: DynamicsOptions) -> Vector3<f64> {
+        if options.gravity { self.base_gravity() } else { Vector3::zeros() }
+    }
+
     /// The external wrench the tool applies on the environment, given in the tool frame at the
     /// tool origin, expressed in R_n with the moment about O_n (f_en of [1.111]).
     pub(crate) fn tool_wrench_in_last_frame(

@@ -23,7 +23,7 @@ impl Robot {
         self.check_state(&[("q", q), ("qd", qd), ("qdd", qdd)])?;
         self.check_dynamics_data(data)?;
         self.local_transforms(q, data);
-        let gravity = if options.gravity { self.base_gravity() } else { Vector3::zeros() };
+        let gravity = self.gravity_for(options);
         let wrench = tool_wrench.map(|w| self.tool_wrench_in_last_frame(w));
         self.newton_euler(qd, Some(qdd), &gravity, wrench, options, data);
         Ok(&data.tau)
@@ -54,7 +54,7 @@ impl Robot {
         self.check_state(&[("q", q), ("qd", qd)])?;
         self.check_dynamics_data(data)?;
         self.local_transforms(q, data);
-        let gravity = if options.gravity { self.base_gravity() } else { Vector3::zeros() };
+        let gravity = self.gravity_for(options);
         self.newton_euler(qd, None, &gravity, None, options, data);
         Ok(&data.tau)
     }
