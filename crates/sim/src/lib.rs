@@ -12,3 +12,4 @@ pub mod contact;
 pub mod plant;
 pub mod render;
 pub mod robot;
+pub mod scenario;
