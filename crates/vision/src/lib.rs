@@ -21,9 +21,17 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod apriltag;
+#[cfg(feature = "opencv")]
+pub mod calib;
+#[cfg(feature = "opencv")]
+pub mod cv;
 mod error;
 pub mod handeye;
 pub mod image;
+#[cfg(feature = "opencv")]
+pub mod klt;
+#[cfg(feature = "opencv")]
+pub mod lines;
 pub mod moments;
 pub mod pose;
 
@@ -32,5 +40,13 @@ pub use apriltag::KorniaTagDetector;
 pub use apriltag::{
     Backend, CTagDetector, DetectorConfig, TagDetection, TagDetector, TagFamily, new_detector,
 };
+#[cfg(feature = "opencv")]
+pub use calib::{CalibrationReport, Chessboard, calibrate, calibrate_from_images, find_chessboard};
+#[cfg(feature = "opencv")]
+pub use cv::CvError;
 pub use error::{Error, PoseError};
 pub use image::{GrayImage, JpegDecoder, load_gray, load_gray_with};
+#[cfg(feature = "opencv")]
+pub use klt::{CornerDetector, KltTracker};
+#[cfg(feature = "opencv")]
+pub use lines::{ImageLine, LineDetector};

@@ -11,9 +11,11 @@
 use std::process::{Command, ExitCode};
 
 /// Debian packages the workspace's crates need to build or run: OpenBLAS for clarabel's
-/// semidefinite cones (kinesight-identify's physically consistent identification). A C compiler
-/// and the Rust toolchain are assumed (cargo itself runs this).
-const APT_PACKAGES: &[&str] = &["libopenblas-dev"];
+/// semidefinite cones (kinesight-identify's physically consistent identification); OpenCV 4.6 with
+/// clang and libclang for kinesight-vision's `opencv` feature (its bindings are generated with
+/// libclang at build time). A C compiler and the Rust toolchain are assumed (cargo itself runs
+/// this).
+const APT_PACKAGES: &[&str] = &["libopenblas-dev", "libopencv-dev", "clang", "libclang-dev"];
 
 /// The main job: what `cargo xtask run` runs when no arguments are given.
 const MAIN_JOB: &[&[&str]] = &[
