@@ -5,12 +5,19 @@
 //! (calibration and identification), `kinesight::camera` (camera models and files) and
 //! `kinesight::vision` (AprilTags, pose, hand-eye, moments) and `kinesight::servo` (visual
 //! features, interaction matrices, tasks and control laws), `kinesight::trajectory` (profiles,
-//! online jerk-limited motion, task-space paths, kinodynamic and time-optimal planning).
+//! online jerk-limited motion, task-space paths, kinodynamic and time-optimal planning),
+//! `kinesight::control` (joint, operational-space and force control), `kinesight::sim` (robot
+//! plant, contact, synthetic camera, closed-loop scenarios), `kinesight::dataset` (recorded
+//! sequences) and `kinesight::pipeline` (the threaded servo pipeline).
 
 pub use kinesight_camera as camera;
+pub use kinesight_control as control;
+pub use kinesight_dataset as dataset;
 pub use kinesight_identify as identify;
+pub use kinesight_pipeline as pipeline;
 pub use kinesight_robot as robot;
 pub use kinesight_servo as servo;
+pub use kinesight_sim as sim;
 pub use kinesight_spatial as spatial;
 pub use kinesight_trajectory as trajectory;
 pub use kinesight_vision as vision;

@@ -1,8 +1,10 @@
 //! `kinesight`: the command-line application.
 
+mod calibrate_command;
 mod detect_command;
 mod identify_command;
 mod plan_command;
+mod replay_command;
 mod robot_command;
 mod run_command;
 
@@ -28,8 +30,13 @@ enum Command {
     Identify(identify_command::IdentifyArgs),
     /// AprilTag detection in images: ids, corners and, with a camera, both pose solutions.
     Detect(detect_command::DetectArgs),
-    /// Run a visual-servoing scenario file (feature-level today) and report the convergence.
+    /// Camera calibration from chessboard images: intrinsics, distortion, per-view errors.
+    Calibrate(calibrate_command::CalibrateArgs),
+    /// Run a closed-loop scenario (arm, rendered camera, detector, visual law, computed torque)
+    /// through the threaded pipeline, or a feature-level one, and report the convergence.
     Run(run_command::RunArgs),
+    /// Replay a recorded dataset through tag detection and pose.
+    Replay(replay_command::ReplayArgs),
     /// Plan a joint trajectory to a goal (quintic, trapezoidal, smoothed or jerk-limited).
     Plan(plan_command::PlanArgs),
 }
@@ -40,7 +47,9 @@ fn main() -> std::process::ExitCode {
         Command::Robot { command } => robot_command::run(command),
         Command::Identify(args) => identify_command::run(args),
         Command::Detect(args) => detect_command::run(args),
+        Command::Calibrate(args) => calibrate_command::run(args),
         Command::Run(args) => run_command::run(args),
+        Command::Replay(args) => replay_command::run(args),
         Command::Plan(args) => plan_command::run(args),
     };
     match result {

@@ -1,41 +1,167 @@
-//! `kinesight run --scenario FILE [--json]`: runs a feature-level visual servoing scenario
-//! (crates/servo/scenarios/*.toml: the ViSP cases V1-V24) and prints the iteration count, the
-//! final error, the final pose and the checks against the scenario's expectations, readably or
-//! as JSON. Exits non-zero when an expectation is not met.
+//! `kinesight run [--scenario NAME|FILE]`: runs a closed-loop scenario (calib/scenarios: an arm,
+//! a rendered camera, the real detector, a visual law, computed torque) through the threaded
+//! pipeline and prints its summary (iterations, final feature and pose error, per-stage latency
+//! percentiles, dropped frames), readably or as JSON; `--record DIR` writes the run as a
+//! dataset. Feature-level scenarios (crates/servo/scenarios, the ViSP cases V1-V24) run too and
+//! print their checks. Exits non-zero when a run does not converge or fails.
 
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
-use kinesight_servo::scenario::Scenario;
+use clap::{Args, ValueEnum};
+use kinesight_pipeline::{Mode, PipelineConfig, RecordSink, Sink, Summary};
+use kinesight_sim::scenario::{self as sim_scenario, StopReason};
 
 /// Arguments of `kinesight run`.
 #[derive(Args)]
 pub struct RunArgs {
-    /// The scenario file (TOML, see crates/servo/scenarios).
+    /// A shipped scenario (ibvs-apriltag, pbvs-apriltag, two-half-d-apriltag,
+    /// eye-to-hand-apriltag, tracking-apriltag, moments-polygon) or a scenario file (TOML: a
+    /// closed-loop one as in calib/scenarios, or a feature-level one as in crates/servo/scenarios).
+    #[arg(long, default_value = sim_scenario::DEFAULT)]
+    pub scenario: String,
+    /// Lock step (deterministic, as fast as the machine goes) or real time (camera at its frame
+    /// rate, robot loop at 1 kHz on the wall clock).
+    #[arg(long, value_enum, default_value_t = ModeArg::LockStep)]
+    pub mode: ModeArg,
+    /// Record the run (frames, ground truth, joints) as a dataset in this folder.
     #[arg(long)]
-    pub scenario: PathBuf,
-    /// Print the result as JSON.
+    pub record: Option<PathBuf>,
+    /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// With --json: include every frame's record.
+    #[arg(long)]
+    pub frames: bool,
+}
+
+/// `--mode`.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ModeArg {
+    /// Deterministic.
+    LockStep,
+    /// Wall clock.
+    RealTime,
 }
 
 /// Runs the scenario and prints its report.
 pub fn run(args: RunArgs) -> Result<()> {
-    let scenario = Scenario::from_file(&args.scenario)?;
-    let report =
-        scenario.run().with_context(|| format!("running scenario {}", args.scenario.display()))?;
+    let shipped = sim_scenario::SHIPPED.iter().any(|(n, _)| *n == args.scenario);
+    if !shipped && is_feature_level(&args.scenario)? {
+        return run_feature_level(&args);
+    }
+    let scenario = sim_scenario::Scenario::load(&args.scenario)?;
+    let stages = scenario.build().with_context(|| format!("setting up {}", args.scenario))?;
+    let config = PipelineConfig {
+        mode: match args.mode {
+            ModeArg::LockStep => Mode::LockStep,
+            ModeArg::RealTime => Mode::RealTime,
+        },
+        ..PipelineConfig::default()
+    };
+    let shutdown = config.shutdown.clone();
+    // a second Ctrl-C is not caught again: the default handler ends the process
+    let _ = ctrlc::set_handler(move || shutdown.store(true, Ordering::SeqCst));
+    let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+    if let Some(dir) = &args.record {
+        sinks.push(Box::new(RecordSink::new(dir)));
+    }
+    let summary = kinesight_pipeline::run(stages.into_stages(), &config, sinks)
+        .with_context(|| format!("running {}", scenario.origin))?;
+    if args.json {
+        let mut v = serde_json::to_value(&summary)?;
+        if !args.frames
+            && let Some(report) = v.get_mut("report").and_then(|r| r.as_object_mut())
+        {
+            report.remove("frames");
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_summary(&summary, args.record.as_ref());
+    }
+    match &summary.report.stop {
+        StopReason::Converged => Ok(()),
+        StopReason::MaxIterations => bail!(
+            "{} did not converge in {} frames",
+            summary.report.name,
+            summary.report.iterations
+        ),
+        StopReason::FeaturesLost { reason } => bail!(
+            "{} stopped at frame {}: {reason}; the arm was stopped",
+            summary.report.name,
+            summary.report.iterations
+        ),
+    }
+}
+
+fn print_summary(s: &Summary, record: Option<&PathBuf>) {
+    let r = &s.report;
+    println!("scenario {} ({:?} mode)", r.name, s.mode);
+    println!(
+        "  stop:            {:?} after {} frames ({:.2} s simulated, {:.2} s wall)",
+        r.stop,
+        r.iterations,
+        r.frames.last().map_or(0.0, |f| f.time),
+        s.wall_time
+    );
+    println!("  feature error:   {:.4} px (largest image-point error)", r.final_image_error_px);
+    println!(
+        "  pose error:      {:.4} mm, {:.4} deg (true camera_from_target vs desired)",
+        1e3 * r.final_translation_error,
+        r.final_rotation_error_deg
+    );
+    println!(
+        "  joint tracking:  velocity error max {:.3e} rad/s, rms {:.3e} rad/s; {} joint-stop hits",
+        r.max_velocity_tracking_error, r.rms_velocity_tracking_error, r.joint_limit_hits
+    );
+    let l = &s.latency;
+    println!("  latency (ms)      p50      p90      p99      max");
+    for (name, p) in [
+        ("render", l.render),
+        ("perceive", l.perceive),
+        ("law", l.decide),
+        ("frame->command", l.frame_to_command),
+    ] {
+        println!(
+            "    {name:<14} {:>7.3}  {:>7.3}  {:>7.3}  {:>7.3}",
+            1e3 * p.p50,
+            1e3 * p.p90,
+            1e3 * p.p99,
+            1e3 * p.max
+        );
+    }
+    let d = s.dropped;
+    println!(
+        "  dropped:         {} states, {} frames, {} measurements, {} commands, {} log entries",
+        d.states, d.frames, d.measurements, d.commands, d.logs
+    );
+    for e in &s.events {
+        println!("  event t={:.3} s: {:?}: {}", e.time, e.kind, e.message);
+    }
+    if let Some(dir) = record {
+        println!("  recorded:        {}", dir.display());
+    }
+}
+
+/// Whether a scenario file is a feature-level one (a `[simulator]` table, no `[camera]`).
+fn is_feature_level(path: &str) -> Result<bool> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+    let value: toml::Table = toml::from_str(&text).with_context(|| format!("parsing {path}"))?;
+    Ok(value.contains_key("simulator") && !value.contains_key("camera"))
+}
+
+fn run_feature_level(args: &RunArgs) -> Result<()> {
+    let path = PathBuf::from(&args.scenario);
+    let scenario = kinesight_servo::scenario::Scenario::from_file(&path)?;
+    let report = scenario.run().with_context(|| format!("running scenario {}", path.display()))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{report}");
     }
     if !report.passed() {
-        bail!(
-            "scenario {} ({}) does not meet its expectations",
-            report.name,
-            args.scenario.display()
-        );
+        bail!("scenario {} ({}) does not meet its expectations", report.name, path.display());
     }
     Ok(())
 }

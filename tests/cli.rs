@@ -141,3 +141,61 @@ fn plan_gives_the_book_trapezoid_duration() {
     ]);
     assert!((v["duration"].as_f64().unwrap() - 2.233333).abs() < 1e-6, "{v}");
 }
+
+#[test]
+fn run_converges_on_the_default_scenario() {
+    let v = json(&["run", "--json"]);
+    assert_eq!(v["report"]["stop"]["kind"], "converged");
+    assert!(v["report"]["final_image_error_px"].as_f64().unwrap() < 0.5);
+    assert!(v["report"]["final_translation_error"].as_f64().unwrap() < 1e-3);
+    assert!(v["report"]["final_rotation_error_deg"].as_f64().unwrap() < 0.1);
+    assert!(v["latency"]["frame_to_command"]["p99"].as_f64().unwrap() > 0.0);
+    assert!(v["report"].get("frames").is_none(), "frames only with --frames");
+}
+
+#[test]
+fn run_refuses_a_bad_scenario_field_by_name() {
+    let dir = std::env::temp_dir().join(format!("kinesight-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/scenarios/ibvs-apriltag.toml"),
+    )
+    .unwrap()
+    .replace("feature_error_px = 0.05", "feature_error_px = -1");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = kinesight(&["run", "--scenario", path.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("stop.feature_error_px") && err.contains("bad.toml"), "{err}");
+}
+
+#[test]
+fn run_records_a_dataset_that_replays() {
+    let dir = std::env::temp_dir().join(format!("kinesight-rec-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = kinesight(&["run", "--scenario", "pbvs-apriltag", "--record", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = kinesight(&["replay", dir.to_str().unwrap(), "--tag-size", "0.1", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(summary["detection_rate"].as_f64(), Some(1.0), "{summary}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn calibrate_reproduces_the_opencv_sample_camera() {
+    let data = std::env::var("KINESIGHT_TESTDATA")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata").into());
+    let pattern = format!("{data}/opencv-samples-calib/left*.jpg");
+    if !std::path::Path::new(&data).join("opencv-samples-calib").exists() {
+        eprintln!("SKIPPED: {data}/opencv-samples-calib is absent (set KINESIGHT_TESTDATA)");
+        return;
+    }
+    let v =
+        json(&["calibrate", "--images", &pattern, "--board", "9x6", "--square", "0.025", "--json"]);
+    let fx = v["fx"].as_f64().unwrap();
+    assert!((fx / 535.916 - 1.0).abs() < 0.005, "{v}");
+    assert!(v["rms"].as_f64().unwrap() <= 0.45, "{v}");
+}

@@ -23,10 +23,12 @@
 #![warn(missing_docs)]
 
 mod channel;
+mod record;
 mod run;
 mod stats;
 
 pub use channel::{Latest, LatestReceiver, latest};
+pub use record::RecordSink;
 pub use run::{
     Event, EventKind, FrameLog, Mode, PipelineConfig, PipelineError, RunInfo, Sink, SinkError,
     StageLatency, Summary, run,

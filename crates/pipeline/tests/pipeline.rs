@@ -191,3 +191,46 @@ fn real_time_mode_converges_and_reports_latency() {
         last.time
     );
 }
+
+/// Keeps the corners perception measured in every frame.
+struct Corners(Arc<Mutex<Vec<[[f64; 2]; 4]>>>);
+
+impl Sink for Corners {
+    fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError> {
+        if let kinesight_sim::scenario::Measurement::Tag { corners, .. } = &log.measurement {
+            self.0.lock().unwrap().push(corners.map(|c| [c.x, c.y]));
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_recorded_run_replays_to_the_same_features() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let s =
+        with_text("ibvs-apriltag", |t| t.replace("max_iterations = 400", "max_iterations = 20"));
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let summary = run(
+        s.build().unwrap().into_stages(),
+        &PipelineConfig::default(),
+        vec![Box::new(kinesight_pipeline::RecordSink::new(&rec)), Box::new(Corners(seen.clone()))],
+    )
+    .unwrap();
+    assert_eq!(summary.report.iterations, 20);
+    let dataset = kinesight_dataset::Dataset::open(&rec).unwrap();
+    assert_eq!(dataset.len(), 20);
+    // the truth and the joints were recorded with every frame
+    let f0 = &dataset.frames()[0];
+    assert!(f0.camera_from_target_pose().is_some());
+    let config = kinesight_dataset::ReplayConfig { tag_size: Some(0.1), ..Default::default() };
+    let mut replayed = Vec::new();
+    let r = kinesight_dataset::replay(&dataset, config, |_, e| {
+        if let kinesight_dataset::ReplayEvent::Frame(f) = e {
+            replayed.push(f.tags[0].detection.corners.map(|c| [c.x, c.y]));
+        }
+    })
+    .unwrap();
+    assert!(r.skipped.is_empty());
+    assert_eq!(replayed, *seen.lock().unwrap(), "replay measures exactly what the run measured");
+}

@@ -167,3 +167,22 @@ fn tag_out_of_view_stops_the_arm_at_once() {
     );
     assert!(speed_before > 0.0 && speed_after < 0.6 * speed_before);
 }
+
+#[test]
+fn every_shipped_scenario_is_embedded() {
+    let mut files: Vec<String> = std::fs::read_dir(scenario_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let mut shipped: Vec<String> =
+        kinesight_sim::scenario::SHIPPED.iter().map(|(n, _)| n.to_string()).collect();
+    shipped.sort();
+    assert_eq!(files, shipped);
+    for (name, _) in kinesight_sim::scenario::SHIPPED {
+        let s = Scenario::load(name).unwrap();
+        assert_eq!(&s.spec.name, name, "the file's name field matches its file name");
+    }
+}

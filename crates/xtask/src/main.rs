@@ -19,6 +19,8 @@ const APT_PACKAGES: &[&str] = &["libopenblas-dev", "libopencv-dev", "clang", "li
 
 /// The main job: what `cargo xtask run` runs when no arguments are given.
 const MAIN_JOB: &[&[&str]] = &[
+    // the default closed-loop scenario: IBVS on a rendered AprilTag, Puma 560, computed torque
+    &["run"],
     &["robot", "info", "rx90"],
     &["robot", "fk", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2"],
     &["robot", "jacobian", "rx90", "--q", "0.1,-0.5,0.8,0.3,0.6,-0.2", "--frame", "link:3"],

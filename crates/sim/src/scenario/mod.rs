@@ -88,6 +88,19 @@ impl ScenarioError {
     }
 }
 
+/// The scenarios of `calib/scenarios`, embedded: `(name, TOML text)`.
+pub const SHIPPED: &[(&str, &str)] = &[
+    ("ibvs-apriltag", include_str!("../../../../calib/scenarios/ibvs-apriltag.toml")),
+    ("pbvs-apriltag", include_str!("../../../../calib/scenarios/pbvs-apriltag.toml")),
+    ("two-half-d-apriltag", include_str!("../../../../calib/scenarios/two-half-d-apriltag.toml")),
+    ("eye-to-hand-apriltag", include_str!("../../../../calib/scenarios/eye-to-hand-apriltag.toml")),
+    ("tracking-apriltag", include_str!("../../../../calib/scenarios/tracking-apriltag.toml")),
+    ("moments-polygon", include_str!("../../../../calib/scenarios/moments-polygon.toml")),
+];
+
+/// The default scenario: IBVS on the 4 corners of an AprilTag.
+pub const DEFAULT: &str = "ibvs-apriltag";
+
 /// A parsed and checked scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -98,6 +111,16 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// A shipped scenario by name (see [`SHIPPED`]), or a scenario file.
+    pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+        match SHIPPED.iter().find(|(name, _)| *name == name_or_path) {
+            Some((name, text)) => {
+                Self::from_toml_str(text, &format!("calib/scenarios/{name}.toml"))
+            }
+            None => Self::from_file(Path::new(name_or_path)),
+        }
+    }
+
     /// Reads and checks a scenario file.
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
         let origin = path.display().to_string();
