@@ -78,6 +78,11 @@ fn tracking_apriltag_converges() {
 }
 
 #[test]
+fn lines_square_converges() {
+    assert_converged("lines-square");
+}
+
+#[test]
 fn moments_polygon_converges() {
     assert_converged("moments-polygon");
 }

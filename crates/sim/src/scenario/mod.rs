@@ -74,6 +74,9 @@ pub enum ScenarioError {
     /// The detector or pose estimation.
     #[error("perception: {0}")]
     Vision(#[from] kinesight_vision::Error),
+    /// The line detector (OpenCV).
+    #[error("line detection: {0}")]
+    Lines(#[from] kinesight_vision::CvError),
     /// Pose estimation.
     #[error("pose estimation: {0}")]
     Pose(#[from] kinesight_vision::PoseError),
@@ -96,6 +99,7 @@ pub const SHIPPED: &[(&str, &str)] = &[
     ("eye-to-hand-apriltag", include_str!("../../../../calib/scenarios/eye-to-hand-apriltag.toml")),
     ("tracking-apriltag", include_str!("../../../../calib/scenarios/tracking-apriltag.toml")),
     ("moments-polygon", include_str!("../../../../calib/scenarios/moments-polygon.toml")),
+    ("lines-square", include_str!("../../../../calib/scenarios/lines-square.toml")),
 ];
 
 /// The default scenario: IBVS on the 4 corners of an AprilTag.

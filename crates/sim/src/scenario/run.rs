@@ -9,12 +9,13 @@ use kinesight_camera::Camera;
 use kinesight_robot::ik::{IkOptions, IkSolver};
 use kinesight_robot::{Frame as JacobianFrame, KinematicsData, Robot as Model};
 use kinesight_servo::feature::{
-    DepthFeature, ImageMoments, ImagePoint, MAX_MOMENT_ORDER, MomentFeature, MomentKind,
-    RotationKind, ThetaUFeature, TranslationFeature, TranslationKind,
+    DepthFeature, ImageMoments, ImagePoint, LineFeature, MAX_MOMENT_ORDER, MomentFeature,
+    MomentKind, RotationKind, ThetaUFeature, TranslationFeature, TranslationKind,
 };
 use kinesight_servo::scenario::GainSpec;
 use kinesight_servo::{ControlMode, FeatureId, Gain, IntegralEstimator, ServoTask, VisualFeature};
 use kinesight_spatial::{Pose, Twist, exp_se3, pose_to_vector, twist_transform};
+use kinesight_vision::lines::{LineConfig, LineDetector};
 use kinesight_vision::moments::{Polarity, binary_moments, threshold};
 use kinesight_vision::pose::{VvsSettings, tag_object_points, tag_pose};
 use kinesight_vision::{CTagDetector, DetectorConfig, GrayImage, TagDetector, TagFamily};
@@ -208,6 +209,14 @@ pub enum Measurement {
         /// The moments (boxed: they are 10 times larger than a tag measurement).
         moments: Box<ImageMoments>,
     },
+    /// The 4 edges of the square (the 4 strongest lines), sorted by `theta`.
+    Lines {
+        /// `(rho, theta)` in normalized coordinates, the normal from dark to bright, and the
+        /// line's end points (undistorted pixels).
+        lines: [(f64, f64, [Point2<f64>; 2]); 4],
+        /// The same lines in undistorted pixels `(rho_px, theta_px)`.
+        pixel_lines: [(f64, f64); 4],
+    },
     /// Nothing usable in the image.
     Lost {
         /// Why.
@@ -222,6 +231,7 @@ pub struct Perception {
     features: FeatureKind,
     detector: Option<CTagDetector>,
     tag: Option<(u32, f64)>,
+    lines: Option<LineDetector>,
     vvs: VvsSettings,
 }
 
@@ -235,11 +245,16 @@ impl Perception {
             }
             _ => (None, None),
         };
+        let lines = match spec.servo.features {
+            FeatureKind::SquareLines => Some(LineDetector::new(LineConfig::default())?),
+            _ => None,
+        };
         Ok(Self {
             camera,
             features: spec.servo.features,
             detector,
             tag,
+            lines,
             vvs: VvsSettings::default(),
         })
     }
@@ -257,6 +272,23 @@ impl Perception {
                 camera_from_target: poses.best.camera_from_object,
                 reprojection_error: poses.best.reprojection_error,
             });
+        }
+        if let Some(detector) = self.lines.as_mut() {
+            let found = detector.detect(image, &self.camera)?;
+            // the square's edges (black on white) are the 4 strongest steps; the sheet's edges
+            // (white on the gray background) are weaker
+            let mut best: Vec<&kinesight_vision::ImageLine> = found.iter().collect();
+            best.sort_by(|a, b| b.contrast.total_cmp(&a.contrast));
+            if best.len() < 4 {
+                return Ok(Measurement::Lost {
+                    reason: format!("{} lines found, the square needs 4", best.len()),
+                });
+            }
+            best.truncate(4);
+            best.sort_by(|a, b| a.theta.total_cmp(&b.theta));
+            let lines = std::array::from_fn(|k| (best[k].rho, best[k].theta, best[k].ends));
+            let pixel_lines = std::array::from_fn(|k| (best[k].rho_px, best[k].theta_px));
+            return Ok(Measurement::Lines { lines, pixel_lines });
         }
         debug_assert_eq!(self.features, FeatureKind::PolygonMoments);
         let binary = threshold(image, BACKGROUND / 2, Polarity::Dark);
@@ -358,6 +390,13 @@ impl ServoLaw {
         let (tag_size, desired_pose, plane, area) = match (&spec.targets[0].pattern, &desired) {
             (PatternSpec::Apriltag { size, .. }, Measurement::Tag { camera_from_target, .. }) => {
                 (*size, *camera_from_target, [0.0; 3], 0.0)
+            }
+            (PatternSpec::Square { size }, Measurement::Lines { .. }) => {
+                let pose = spec.servo.desired.pose();
+                let h = 0.5 * size;
+                let v = [[-h, -h], [h, -h], [h, h], [-h, h]].map(|p| Vector3::new(p[0], p[1], 0.0));
+                let (_, plane) = ImageMoments::from_polygon_model(&pose, &v, 3)?;
+                (0.0, pose, plane, 0.0)
             }
             (PatternSpec::Polygon { vertices }, Measurement::Region { moments }) => {
                 let pose = spec.servo.desired.pose();
@@ -494,6 +533,20 @@ impl ServoLaw {
                     .map(|k| Ok(MomentFeature::new(k, **moments, self.desired_plane)?.into()))
                     .collect()
             }
+            (FeatureKind::SquareLines, Measurement::Lines { lines, .. }) => {
+                let [a, b, c] = self.desired_plane;
+                let order = self.line_order(m);
+                order
+                    .into_iter()
+                    .zip(self.desired_lines())
+                    .map(|(k, (_, theta_desired))| {
+                        let (rho, theta, _) = lines[k];
+                        // the angle nearest the desired one (no wrap between the two)
+                        let theta = theta_desired + wrap_angle(theta - theta_desired);
+                        Ok(LineFeature::new(rho, theta, a, b, c)?.into())
+                    })
+                    .collect()
+            }
             (_, Measurement::Lost { reason }) => {
                 Err(ScenarioError::spec("servo", format!("no features to servo on: {reason}")))
             }
@@ -518,8 +571,41 @@ impl ServoLaw {
                 let scale = (moments.area().sqrt() - d.area().sqrt()).abs();
                 (f * (x - xd)).abs().max((f * (y - yd)).abs()).max(f * scale)
             }
+            (Measurement::Lines { pixel_lines, .. }, Measurement::Lines { lines: d, .. }) => {
+                // the largest distance of a desired edge's end points to its current line
+                let order = self.line_order(m);
+                let mut worst = 0.0f64;
+                for (k, desired) in order.into_iter().zip(d) {
+                    let (rho, theta) = pixel_lines[k];
+                    for e in desired.2 {
+                        worst = worst.max((e.x * theta.cos() + e.y * theta.sin() - rho).abs());
+                    }
+                }
+                worst
+            }
             _ => f64::INFINITY,
         }
+    }
+
+    /// The desired lines' `(rho, theta)`.
+    fn desired_lines(&self) -> [(f64, f64); 4] {
+        match &self.desired {
+            Measurement::Lines { lines, .. } => lines.map(|l| (l.0, l.1)),
+            _ => [(0.0, 0.0); 4],
+        }
+    }
+
+    /// For each desired line, the index of the current line whose normal is nearest in angle
+    /// (the edges are 90 degrees apart: unambiguous for rotations below 45 degrees).
+    fn line_order(&self, m: &Measurement) -> [usize; 4] {
+        let Measurement::Lines { lines, .. } = m else { return [0, 1, 2, 3] };
+        self.desired_lines().map(|(_, td)| {
+            (0..4)
+                .min_by(|&i, &j| {
+                    wrap_angle(lines[i].1 - td).abs().total_cmp(&wrap_angle(lines[j].1 - td).abs())
+                })
+                .expect("4 lines")
+        })
     }
 
     /// Joint velocities from a measurement: `q' = -lambda (L cVe eJe)^+ e` [6.5] eye-in-hand,
@@ -992,6 +1078,12 @@ fn initial_joints(
         ScenarioError::spec(origin, format!("field `robot.start`: no joint solution: {e}"))
     })?;
     Ok(q)
+}
+
+/// `a` brought into `(-pi, pi]`.
+fn wrap_angle(a: f64) -> f64 {
+    let t = a.rem_euclid(std::f64::consts::TAU);
+    if t > std::f64::consts::PI { t - std::f64::consts::TAU } else { t }
 }
 
 /// `(|t - t*|, angle of R*^T R in degrees)`.
