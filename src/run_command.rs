@@ -87,8 +87,8 @@ pub fn run(args: RunArgs) -> Result<()> {
             summary.report.name,
             summary.report.iterations
         ),
-        StopReason::FeaturesLost { reason } => bail!(
-            "{} stopped at frame {}: {reason}; the arm was stopped",
+        other => bail!(
+            "{} stopped at frame {}: {other}; the arm was stopped",
             summary.report.name,
             summary.report.iterations
         ),

@@ -116,6 +116,12 @@ pub enum EventKind {
     FeaturesLost,
     /// A frame or a command was too old: the arm was stopped.
     Stale,
+    /// The law lost rank: the arm was stopped.
+    SingularLaw,
+    /// A fault (`stop.on_fault = "wait"`): the arm is held still until it clears.
+    Holding,
+    /// The fault cleared: servoing goes on.
+    Resumed,
     /// The run was interrupted (Ctrl-C): the arm was stopped.
     Interrupted,
     /// A stage failed: the arm was stopped.
@@ -647,6 +653,7 @@ fn law_stage(
     let err = stage_error("law");
     let mut frames = Vec::new();
     let mut log_drops = 0u64;
+    let mut holding = false;
     let log = |m: LogMsg, drops: &mut u64| match mode {
         Mode::LockStep => {
             let _ = log_tx.send(m);
@@ -714,6 +721,20 @@ fn law_stage(
             latency,
         };
         log(LogMsg::Frame(Box::new(entry)), &mut log_drops);
+        if decision.record.held.is_some() != holding {
+            holding = !holding;
+            let (kind, message) = match &decision.record.held {
+                Some(why) => (EventKind::Holding, format!("{why}: the arm is held still")),
+                None => (EventKind::Resumed, "the features are back: servoing".to_string()),
+            };
+            let e = Event {
+                time: decision.record.time,
+                frame: Some(decision.record.iteration),
+                kind,
+                message,
+            };
+            log(LogMsg::Event(e), &mut log_drops);
+        }
         if let Some(stop) = decision.stop {
             let (kind, message) = match &stop {
                 StopReason::Converged => (EventKind::Converged, "converged".to_string()),
@@ -725,6 +746,9 @@ fn law_stage(
                 }
                 StopReason::FeaturesLost { reason } => {
                     (EventKind::FeaturesLost, format!("{reason}: the arm was stopped"))
+                }
+                StopReason::SingularLaw { .. } => {
+                    (EventKind::SingularLaw, format!("{stop}: the arm was stopped"))
                 }
             };
             let e = Event {

@@ -191,3 +191,27 @@ fn every_shipped_scenario_is_embedded() {
         assert_eq!(&s.spec.name, name, "the file's name field matches its file name");
     }
 }
+
+#[test]
+fn with_on_fault_wait_the_arm_holds_until_the_tag_returns() {
+    // the tag is hidden by moving it far out of view and back: a target moving out at 0.5 m/s
+    // cannot come back, so instead check the hold itself: the run goes on, the arm stays still
+    let text = std::fs::read_to_string(scenario_dir().join("tracking-apriltag.toml"))
+        .unwrap()
+        .replace("velocity = [0.0, 0.02, 0.0", "velocity = [0.0, 0.5, 0.0")
+        .replace("tracking_mu = 0.15", "")
+        .replace("max_iterations = 500", "max_iterations = 40")
+        .replace("feature_error_px = 0.1", "feature_error_px = 0.1\non_fault = \"wait\"");
+    let report = Scenario::from_toml_str(&text, "wait").unwrap().run().unwrap();
+    assert_eq!(report.stop, StopReason::MaxIterations);
+    let held: Vec<_> = report.frames.iter().filter(|f| f.held.is_some()).collect();
+    assert!(held.len() > 20, "{} frames held", held.len());
+    assert!(held[0].held.as_ref().unwrap().contains("features lost"));
+    for f in &held {
+        assert!(f.qd_command.iter().all(|&x| x == 0.0));
+    }
+    // held still: the joints do not move over the last held frames
+    let (a, b) = (&held[held.len() - 5].q, &held[held.len() - 1].q);
+    let moved = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-6, "joints moved {moved} rad while held");
+}

@@ -31,16 +31,21 @@
 //! an image rendered at the desired pose (teach by showing), so a detector bias common to both
 //! images cancels, as it does on a real cell.
 
+mod press;
 mod run;
 mod spec;
 
+pub use press::{
+    ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
+    PressReport, PressScenario, PressSpec, SensorSpec,
+};
 pub use run::{
     Arm, ArmState, ClosedLoop, Decision, FrameRecord, Measurement, Perception, ScenarioReport,
     SceneSource, ServoLaw, Stages, StopReason, Supervisor,
 };
 pub use spec::{
-    CameraSpec, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom, ServoSpec,
-    StartSpec, StopSpec, TargetSpec,
+    CameraSpec, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom,
+    ServoSpec, StartSpec, StopSpec, TargetSpec,
 };
 
 use std::path::Path;

@@ -23,7 +23,7 @@ use nalgebra::{DVector, Matrix6xX, Point2, Vector3};
 use serde::Serialize;
 
 use super::ScenarioError;
-use super::spec::{FeatureKind, Mount, PatternSpec, ScenarioSpec};
+use super::spec::{FaultPolicy, FeatureKind, Mount, PatternSpec, ScenarioSpec};
 use crate::plant::PlantConfig;
 use crate::render::{EyeInHand, EyeToHand, Frame, RenderSettings, Renderer, Scene, Target};
 use crate::robot::{JointCommand, Robot, SimulatedRobot};
@@ -688,6 +688,26 @@ pub enum StopReason {
         /// What perception said.
         reason: String,
     },
+    /// The law's Jacobian lost rank (a singular configuration); the robot was stopped.
+    SingularLaw {
+        /// Its rank.
+        rank: usize,
+        /// The rank it needs.
+        needed: usize,
+    },
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Converged => write!(f, "converged"),
+            StopReason::MaxIterations => write!(f, "iteration limit reached"),
+            StopReason::FeaturesLost { reason } => write!(f, "features lost: {reason}"),
+            StopReason::SingularLaw { rank, needed } => {
+                write!(f, "singular law: rank {rank} of {needed}")
+            }
+        }
+    }
 }
 
 /// One frame of a run (all values from the lock-step loop: identical run to run).
@@ -711,6 +731,11 @@ pub struct FrameRecord {
     pub q: Vec<f64>,
     /// Joint velocities commanded by the law.
     pub qd_command: Vec<f64>,
+    /// `|qd_cmd - qd|` of the joint-level loop at the frame (rad/s): how well the arm follows
+    /// the previous command.
+    pub velocity_tracking_error: f64,
+    /// Why the arm is held still at this frame (`stop.on_fault = "wait"`), if it is.
+    pub held: Option<String>,
 }
 
 /// The outcome of a run.
@@ -755,6 +780,8 @@ pub struct ArmState {
     pub world_from_flange: Pose,
     /// The tool Jacobian `eJe` (6 x n, tool frame).
     pub ee_jacobian: Matrix6xX<f64>,
+    /// The joint-velocity tracking error of the last plant step (rad/s).
+    pub velocity_tracking_error: f64,
 }
 
 /// The simulated arm stage: the plant under computed torque, and its forward model.
@@ -783,6 +810,7 @@ impl Arm {
             tau: state.tau.clone(),
             world_from_flange,
             ee_jacobian,
+            velocity_tracking_error: self.robot.velocity_tracking().last,
         })
     }
 
@@ -835,6 +863,7 @@ pub struct Supervisor {
     max_joint_velocity: Option<Vec<f64>>,
     desired_pose: Pose,
     iteration: usize,
+    on_fault: FaultPolicy,
 }
 
 impl Supervisor {
@@ -863,6 +892,8 @@ impl Supervisor {
             },
             q: arm.q.iter().copied().collect(),
             qd_command: Vec::new(),
+            velocity_tracking_error: arm.velocity_tracking_error,
+            held: None,
         };
         self.iteration += 1;
         let mut qd = DVector::zeros(arm.q.len());
@@ -880,10 +911,23 @@ impl Supervisor {
                 kinesight_servo::saturate_velocities(qd.as_mut_slice(), max);
             }
             record.error_norm = law.task().error().norm();
-            if record.image_error_px < self.threshold_px {
+            let d = law.task().diagnostics();
+            if d.rank_deficient {
+                // the pseudo-inverse dropped directions: do not move along what is left
+                qd.fill(0.0);
+                let needed = d.task_dim.min(d.dof).min(6);
+                stop = Some(StopReason::SingularLaw { rank: d.rank, needed });
+            } else if record.image_error_px < self.threshold_px {
                 stop = Some(StopReason::Converged);
                 qd.fill(0.0);
             }
+        }
+        if self.on_fault == FaultPolicy::Wait
+            && let Some(fault @ (StopReason::FeaturesLost { .. } | StopReason::SingularLaw { .. })) =
+                &stop
+        {
+            record.held = Some(fault.to_string());
+            stop = None;
         }
         if stop.is_none() && self.iteration >= self.max_iterations {
             stop = Some(StopReason::MaxIterations);
@@ -937,6 +981,8 @@ impl ScenarioReport {
             pose_estimate_error: None,
             q: Vec::new(),
             qd_command: Vec::new(),
+            velocity_tracking_error: f64::NAN,
+            held: None,
         });
         let tracking = arm.robot.velocity_tracking();
         ScenarioReport {
@@ -998,6 +1044,7 @@ impl ClosedLoop {
             max_joint_velocity: spec.robot.max_joint_velocity.clone(),
             desired_pose,
             iteration: 0,
+            on_fault: spec.stop.on_fault,
         };
         let arm = Arm { robot, kinematics: model.kinematics_data(), model, steps_per_frame };
         Ok(Self {

@@ -213,6 +213,22 @@ pub struct StopSpec {
     /// Converged when the largest image error of the features falls below this (pixels; for
     /// points the corner error, for lines rho times f, for PBVS the reprojected corners).
     pub feature_error_px: f64,
+    /// When the features are lost or the law is singular: `stop` (default) ends the run,
+    /// `wait` holds the arm still (zero joint velocities) until they come back or the
+    /// iteration limit.
+    #[serde(default)]
+    pub on_fault: FaultPolicy,
+}
+
+/// What a fault (features lost, a singular law) does after the arm is stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultPolicy {
+    /// End the run.
+    #[default]
+    Stop,
+    /// Hold the arm and go on measuring.
+    Wait,
 }
 
 fn finite_positive(origin: &str, field: &str, x: f64) -> Result<(), ScenarioError> {
