@@ -53,6 +53,25 @@ fn bench_lines(c: &mut Criterion) {
         assert_eq!((img.width(), img.height()), (640, 480));
         for (backend, segments) in [
             ("lsd", SegmentDetector::lsd()),
+            (
+                "lsd-scale-0.5",
+                match SegmentDetector::lsd() {
+                    SegmentDetector::Lsd {
+                        sigma_scale,
+                        quant,
+                        angle_tolerance_deg,
+                        density,
+                        ..
+                    } => SegmentDetector::Lsd {
+                        scale: 0.5,
+                        sigma_scale,
+                        quant,
+                        angle_tolerance_deg,
+                        density,
+                    },
+                    other => other,
+                },
+            ),
             ("hough", SegmentDetector::hough()),
             ("contours", SegmentDetector::contours()),
         ] {
