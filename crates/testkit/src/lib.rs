@@ -11,6 +11,10 @@
 //! assert_eq!(count, 0);
 //! ```
 
+//!
+//! [`testdata`] finds the shared test data (`$KINESIGHT_TESTDATA`, else `../shared/testdata`
+//! beside the repository) and says on stderr when it is absent, so a test can skip.
+
 #![warn(missing_docs)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -54,4 +58,27 @@ pub fn allocations<R>(f: impl FnOnce() -> R) -> (usize, R) {
     let before = ALLOCATIONS.with(Cell::get);
     let r = f();
     (ALLOCATIONS.with(Cell::get) - before, r)
+}
+
+/// A folder of the shared test data: `$KINESIGHT_TESTDATA/sub`, else
+/// `../shared/testdata/sub` beside the repository. `None` (after saying so on stderr) when it is
+/// absent, so tests can skip as OpenCV's do when their test-data path is not set.
+pub fn testdata(sub: &str) -> Option<std::path::PathBuf> {
+    let root =
+        std::env::var_os("KINESIGHT_TESTDATA").map(std::path::PathBuf::from).unwrap_or_else(|| {
+            std::path::PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../../shared/testdata"
+            ))
+        });
+    let dir = root.join(sub);
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: test data {} not found (set KINESIGHT_TESTDATA to the shared testdata folder)",
+            dir.display()
+        );
+        None
+    }
 }

@@ -8,23 +8,7 @@ use std::path::PathBuf;
 use kinesight_camera::{Camera, Distortion, Intrinsics, RadialTangential};
 use kinesight_vision::GrayImage;
 
-/// The shared test-data folder: `$KINESIGHT_TESTDATA` (as in kinesight-vision's tests), else
-/// `../shared/testdata` beside the repository. `None` (after saying so on stderr) when absent.
-pub fn testdata(sub: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("KINESIGHT_TESTDATA").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/testdata"))
-    });
-    let dir = root.join(sub);
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "SKIPPED: test data {} not found (set KINESIGHT_TESTDATA to the shared testdata folder)",
-            dir.display()
-        );
-        None
-    }
-}
+pub use kinesight_testkit::testdata;
 
 /// Returns from the test when the test data is absent.
 #[macro_export]

@@ -110,7 +110,7 @@ pub(crate) fn factor_inertia(data: &mut DynamicsData) -> Result<(), RobotError> 
 
 /// Cholesky factorisation `A = L L^T` in place (L in the lower triangle); false if A is not
 /// positive definite.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     for j in 0..n {
         let mut d = a[(j, j)];
@@ -134,7 +134,7 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves `L L^T x = b` in place with the factor of [`cholesky_in_place`].
-pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
     for i in 0..n {
         let mut s = b[i];

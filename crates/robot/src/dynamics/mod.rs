@@ -12,6 +12,7 @@ mod energy;
 mod regressor;
 mod rnea;
 
+pub use crba::{cholesky_in_place, cholesky_solve_in_place};
 pub use regressor::RegressorLayout;
 
 use kinesight_spatial::Wrench;
