@@ -327,70 +327,32 @@ pub fn run(
     let shutdown = config.shutdown.clone();
     let robot = {
         let (failed, shutdown) = (failed.clone(), shutdown.clone());
-        thread::Builder::new()
-            .name("robot".into())
-            .spawn(move || {
-                let r = match mode {
-                    Mode::LockStep => robot_lock_step(arm, state_tx, cmd_rx, &shutdown, &failed),
-                    Mode::RealTime => {
-                        robot_real_time(arm, state_tx, cmd_rx, &shutdown, &failed, stale_after)
-                    }
-                };
-                if r.0.is_err() {
-                    failed.store(true, Ordering::SeqCst);
-                }
-                r
-            })
-            .expect("spawn the robot thread")
+        spawn_stage("robot", &failed.clone(), move || match mode {
+            Mode::LockStep => robot_lock_step(arm, state_tx, cmd_rx, &shutdown, &failed),
+            Mode::RealTime => {
+                robot_real_time(arm, state_tx, cmd_rx, &shutdown, &failed, stale_after)
+            }
+        })
     };
-    let source_thread = {
-        let failed = failed.clone();
-        thread::Builder::new()
-            .name("source".into())
-            .spawn(move || {
-                let r = source_stage(source, state_rx, frame_tx);
-                if r.is_err() {
-                    failed.store(true, Ordering::SeqCst);
-                }
-                r
-            })
-            .expect("spawn the source thread")
-    };
-    let perception_thread = {
-        let failed = failed.clone();
-        thread::Builder::new()
-            .name("perception".into())
-            .spawn(move || {
-                let r = perception_stage(perception, frame_rx, meas_tx);
-                if r.is_err() {
-                    failed.store(true, Ordering::SeqCst);
-                }
-                r
-            })
-            .expect("spawn the perception thread")
-    };
+    let source_thread =
+        spawn_stage("source", &failed, move || source_stage(source, state_rx, frame_tx));
+    let perception_thread =
+        spawn_stage("perception", &failed, move || perception_stage(perception, frame_rx, meas_tx));
     let law_thread = {
         let (failed, shutdown) = (failed.clone(), shutdown.clone());
-        thread::Builder::new()
-            .name("law".into())
-            .spawn(move || {
-                let r = law_stage(
-                    law,
-                    supervisor,
-                    meas_rx,
-                    cmd_tx,
-                    log_tx,
-                    mode,
-                    stale_after,
-                    &shutdown,
-                    &failed,
-                );
-                if r.is_err() {
-                    failed.store(true, Ordering::SeqCst);
-                }
-                r
-            })
-            .expect("spawn the law thread")
+        spawn_stage("law", &failed.clone(), move || {
+            law_stage(
+                law,
+                supervisor,
+                meas_rx,
+                cmd_tx,
+                log_tx,
+                mode,
+                stale_after,
+                &shutdown,
+                &failed,
+            )
+        })
     };
     // the sinks run on this thread
     let mut sink_error = None;
@@ -486,6 +448,42 @@ pub fn run(
             }
         }
     }
+}
+
+/// What a stage thread ends with: whether it failed (then every other stage is told to stop).
+trait StageOutcome {
+    fn failed(&self) -> bool;
+}
+
+impl<T> StageOutcome for Result<T, PipelineError> {
+    fn failed(&self) -> bool {
+        self.is_err()
+    }
+}
+
+impl StageOutcome for RobotResult {
+    fn failed(&self) -> bool {
+        self.0.is_err()
+    }
+}
+
+/// Runs a stage on its own named thread; a failure raises the shared `failed` flag.
+fn spawn_stage<R: StageOutcome + Send + 'static>(
+    name: &'static str,
+    failed: &Arc<AtomicBool>,
+    stage: impl FnOnce() -> R + Send + 'static,
+) -> thread::JoinHandle<R> {
+    let failed = failed.clone();
+    thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            let r = stage();
+            if r.failed() {
+                failed.store(true, Ordering::SeqCst);
+            }
+            r
+        })
+        .expect("spawn a stage thread")
 }
 
 type RobotResult = (Result<Arm, PipelineError>, u64);
