@@ -6,8 +6,9 @@
 //!   criterion runs, the per-plan latency distribution (mean, p50, p99, p99.9, max) over 100 000
 //!   random problems is printed, since rare slow cases matter for real time;
 //! * `kinodynamic`: the seed's simulated annealing on the SCARA example (trapezoidal profile);
-//! * `topp`: the SOCP time-optimal path parameterisation of a 6-dof Puma 560 path, 100 grid
-//!   points, torque + velocity + acceleration limits.
+//! * `topp`: the time-optimal path parameterisation of a 6-dof Puma 560 path, 100 grid points,
+//!   torque + velocity limits: the SOCP (clarabel) and the reachability analysis (TOPP-RA), each
+//!   with the path dynamics and alone.
 //!
 //! `cargo bench -p kinesight-trajectory -- --warm-up-time 1 --measurement-time 3`
 
@@ -199,6 +200,7 @@ fn bench_topp(c: &mut Criterion) {
     use kinesight_trajectory::topp::{
         PathDynamics, SplinePath, ToppLimits, ToppOptions, parameterize,
     };
+    use kinesight_trajectory::topp_ra::ReachabilityPlanner;
     let robot = kinesight_robot::description::load("puma560").unwrap();
     let path = SplinePath::through(&[
         vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
@@ -226,6 +228,20 @@ fn bench_topp(c: &mut Criterion) {
     });
     g.bench_function("puma_6dof_100_points_socp_only", |b| {
         b.iter(|| parameterize(black_box(&d), &limits, &ToppOptions::default()).unwrap())
+    });
+    // the same problem by reachability analysis, with a reused planner and output
+    let mut planner = ReachabilityPlanner::with_capacity(100, 6);
+    let mut out = planner.solve(&d, &limits, &ToppOptions::default()).unwrap();
+    g.bench_function("puma_6dof_100_points_reachability", |b| {
+        b.iter(|| {
+            let d = PathDynamics::compute(&robot, &path, 100).unwrap();
+            planner.plan(&d, &limits, &ToppOptions::default(), &mut out).unwrap();
+        })
+    });
+    g.bench_function("puma_6dof_100_points_reachability_only", |b| {
+        b.iter(|| {
+            planner.plan(black_box(&d), &limits, &ToppOptions::default(), &mut out).unwrap();
+        })
     });
     g.finish();
 }

@@ -1,9 +1,10 @@
 //! Time-optimal parameterisation of the 6-dof Puma 560 benchmark path (100 grid points, torque
-//! and velocity limits of Table 4.5): prints our traversal time and timings, and writes the
-//! grid and path coefficients to a text file for the TOPP-RA comparison
-//! (`benches/peer/compare_toppra.py`).
+//! and velocity limits of Table 4.5): prints our traversal times and timings (the SOCP and the
+//! reachability analysis), and writes the grid and path coefficients to a text file for the
+//! TOPP-RA comparison (`benches/peer/compare_toppra.py`).
 //!
 //! `cargo run --release -p kinesight-trajectory --example topp_peer -- OUT.txt [interpolation|collocation]`
+//! (environment: `KT_POINTS` grid points, `KT_VELOCITY_SCALE` velocity limits scale, `TOPP_TOLERANCE`)
 
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
@@ -11,6 +12,7 @@ use kinesight_robot::description;
 use kinesight_trajectory::topp::{
     Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions, parameterize,
 };
+use kinesight_trajectory::topp_ra::ReachabilityPlanner;
 use std::io::Write;
 use std::time::Instant;
 
@@ -30,7 +32,11 @@ fn main() {
     ])
     .unwrap();
     let torque = vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
-    let velocity = vec![6.5, 6.5, 6.5, 4.5, 4.5, 4.5];
+    // KT_VELOCITY_SCALE scales the velocity limits (1.5: the torque limits bind everywhere)
+    let velocity_scale: f64 =
+        std::env::var("KT_VELOCITY_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
+    let velocity: Vec<f64> =
+        [6.5, 6.5, 6.5, 4.5, 4.5, 4.5].iter().map(|v| v * velocity_scale).collect();
     let limits = ToppLimits {
         max_torque: torque.clone(),
         max_velocity: Some(velocity.clone()),
@@ -53,6 +59,19 @@ fn main() {
         result = Some((d, sol));
     }
     let (d, sol) = result.unwrap();
+    // the reachability analysis on the same problem: a reused planner and output, as a control
+    // loop would hold them; more runs, since one takes microseconds
+    let mut planner = ReachabilityPlanner::with_capacity(points, 6);
+    let mut ra = planner.solve(&d, &limits, &options).unwrap();
+    let (mut t_ra_dyn, mut t_ra) = (Vec::new(), Vec::new());
+    for _ in 0..10 * runs {
+        let start = Instant::now();
+        let d = PathDynamics::compute(&robot, &path, points).unwrap();
+        let mid = Instant::now();
+        planner.plan(&d, &limits, &options, &mut ra).unwrap();
+        t_ra_dyn.push((mid - start).as_secs_f64() * 1e3);
+        t_ra.push(mid.elapsed().as_secs_f64() * 1e3);
+    }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
     println!(
@@ -67,13 +86,29 @@ fn main() {
         min(&t_solve),
         mean(&t_dyn) + mean(&t_solve)
     );
+    println!(
+        "ours (reachability): T = {:.9} s ({:+.2e} relative to the SOCP), {} LP steps, {} uncertified steps",
+        ra.duration,
+        ra.duration / sol.duration - 1.0,
+        planner.lp_steps(),
+        planner.uncertified_steps()
+    );
+    println!(
+        "ours: path dynamics {:.3} ms (min {:.3}), reachability {:.4} ms (min {:.4}), total {:.3} ms, over {} runs",
+        mean(&t_ra_dyn),
+        min(&t_ra_dyn),
+        mean(&t_ra),
+        min(&t_ra),
+        mean(&t_ra_dyn) + mean(&t_ra),
+        10 * runs
+    );
     let mut f = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
     let n = 6;
     writeln!(f, "{} {} {:?}", d.grid.len(), n, scheme).unwrap();
     writeln!(f, "{}", torque.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")).unwrap();
     writeln!(f, "{}", velocity.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" "))
         .unwrap();
-    writeln!(f, "{:.17e}", sol.duration).unwrap();
+    writeln!(f, "{:.17e} {:.17e}", sol.duration, ra.duration).unwrap();
     for k in 0..d.grid.len() {
         let r = k * n..(k + 1) * n;
         let row: Vec<String> = std::iter::once(d.grid[k])

@@ -16,6 +16,9 @@
 //!   random search, hill climbing and simulated annealing.
 //! * [`topp`]: time-optimal path parameterisation under torque, velocity and acceleration limits
 //!   as the second-order cone program of Verscheure et al. (2009), solved with clarabel.
+//! * [`topp_ra`]: the same discretised problem by reachability analysis (TOPP-RA, Pham & Pham,
+//!   2018): controllable sets by exact 2-variable LPs backwards, a greedy forward pass;
+//!   allocation-free, the same [`topp::ToppSolution`].
 //!
 //! Every generator returns a [`JointTrajectory`] (duration and sampler). Equations are cited by
 //! the book's numbers (`[4.12]`); "derived" and "fix" refer to the digest's reconstructions.
@@ -33,6 +36,7 @@ pub mod sample;
 pub mod spline;
 pub mod task_space;
 pub mod topp;
+pub mod topp_ra;
 
 pub use error::{Result, TrajectoryError};
 pub use ptp::{KinematicLimits, MotionLaw, PointToPoint, Profile};

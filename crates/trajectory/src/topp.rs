@@ -395,7 +395,11 @@ fn prune_rows(rows: Vec<Row>, xmax: &[f64]) -> (Vec<Row>, Vec<bool>) {
         for r in rows[start..end].iter() {
             let touches = [1.0, -1.0].iter().any(|&sign| {
                 let (ca, cb, g) = half(r, sign);
-                let scale = 1e-9 * (1.0 + g.abs());
+                // Vertices clipped out of the +-BIG box carry absolute errors near BIG * eps
+                // (about 2e-7): a tolerance below that drops rows that bind (seen without
+                // binding velocity limits, the SOCP then rescaled its profile by up to 78%).
+                // Keeping a redundant row costs a little time, never the answer.
+                let scale = 1e-6 * (1.0 + g.abs());
                 poly.iter().any(|&(a, b)| {
                     ca * a + cb * b - g > -scale * (1.0 + (ca * a).abs() + (cb * b).abs())
                 })

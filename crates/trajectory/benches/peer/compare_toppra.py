@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Traversal time and computation time of kinesight's SOCP parameterisation against TOPP-RA
-(toppra on PyPI, seidel solver) on the same 6-dof Puma 560 path, grid and limits.
+"""Traversal time and computation time of kinesight's parameterisations (the SOCP with clarabel
+and the reachability analysis of `topp_ra`) against TOPP-RA (toppra on PyPI, seidel solver) on
+the same 6-dof Puma 560 path, grid and limits, in one run.
 
 Both solve exactly the same discretised problem: the Rust example writes the grid and the path
 coefficients (q_s, and the torque coefficients m, beta, g of tau = m s'' + beta s'^2 + g, from our
@@ -8,6 +9,7 @@ inverse dynamics), and TOPP-RA gets them through precomputed linear constraints,
 discretisation scheme.
 
     cargo build --release -p kinesight-trajectory --example topp_peer
+    (the binary is looked up under $CARGO_TARGET_DIR, default target/)
     target/peer-traj/bin/python crates/trajectory/benches/peer/compare_toppra.py [interpolation|collocation]
 """
 import os
@@ -22,7 +24,9 @@ import toppra.algorithm
 import toppra.constraint as constraint
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", ".."))
-BINARY = os.path.join(ROOT, "target", "release", "examples", "topp_peer")
+TARGET = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+BINARY = os.path.join(TARGET, "release", "examples", "topp_peer")
+RUNS = 100
 
 
 class Precomputed(constraint.LinearConstraint):
@@ -49,7 +53,7 @@ def load(path):
         n_points, n = int(head[0]), int(head[1])
         torque = np.array([float(x) for x in f.readline().split()])
         velocity = np.array([float(x) for x in f.readline().split()])
-        ours = float(f.readline())
+        ours = [float(x) for x in f.readline().split()]  # SOCP, reachability
         rows = np.array([[float(x) for x in f.readline().split()] for _ in range(n_points)])
     grid = rows[:, 0]
     qs, m, beta, g = (rows[:, 1 + k * n:1 + (k + 1) * n] for k in range(4))
@@ -83,7 +87,7 @@ def main():
         grid, qs, m, beta, g, torque, velocity, ours = load(problem)
     toppra.setup_logging("WARNING")
     times = []
-    for _ in range(30):
+    for _ in range(RUNS):
         start = time.perf_counter()
         sd = solve(grid, qs, m, beta, g, torque, velocity, scheme)
         times.append((time.perf_counter() - start) * 1e3)
@@ -91,8 +95,9 @@ def main():
         print("toppra failed")
         return
     theirs = float(np.sum(2 * np.diff(grid) / (sd[:-1] + sd[1:])))
-    print(f"toppra ({scheme_name}, seidel): T = {theirs:.9f} s; set-up + parameterisation {np.mean(times):.3f} ms (min {np.min(times):.3f}) over 30 runs")
-    print(f"ours / toppra traversal time: {ours / theirs:.6f} ({100 * (ours / theirs - 1):+.4f} %)")
+    print(f"toppra ({scheme_name}, seidel): T = {theirs:.9f} s; set-up + parameterisation {np.mean(times):.3f} ms (min {np.min(times):.3f}) over {RUNS} runs")
+    for name, t in zip(["SOCP", "reachability"], ours):
+        print(f"ours ({name}) / toppra traversal time: {t / theirs:.9f} ({100 * (t / theirs - 1):+.7f} %)")
 
 
 if __name__ == "__main__":
