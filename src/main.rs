@@ -4,6 +4,7 @@ mod calibrate_command;
 mod detect_command;
 mod identify_command;
 mod plan_command;
+mod press_command;
 mod replay_command;
 mod robot_command;
 mod run_command;
@@ -35,8 +36,14 @@ enum Command {
     /// Run a closed-loop scenario (arm, rendered camera, detector, visual law, computed torque)
     /// through the threaded pipeline, or a feature-level one, and report the convergence.
     Run(run_command::RunArgs),
-    /// Replay a recorded dataset through tag detection and pose.
+    /// Replay a recorded dataset or a video file through tag detection and pose.
     Replay(replay_command::ReplayArgs),
+    /// Read a live camera device (`--camera 0`) through tag detection and pose, optionally
+    /// recording it as a dataset; until `--frames` or Ctrl-C.
+    Capture(replay_command::CaptureArgs),
+    /// The vision-then-force scenario: IBVS onto a plate, then press 10 N while sliding 5 cm
+    /// (hybrid force/position control), streamed to rerun.
+    Press(press_command::PressArgs),
     /// Plan a joint trajectory to a goal (quintic, trapezoidal, smoothed or jerk-limited).
     Plan(plan_command::PlanArgs),
 }
@@ -50,6 +57,15 @@ fn main() -> std::process::ExitCode {
         Command::Calibrate(args) => calibrate_command::run(args),
         Command::Run(args) => run_command::run(args),
         Command::Replay(args) => replay_command::run(args),
+        Command::Capture(args) => {
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let flag = stop.clone();
+            // a second Ctrl-C is not caught again: the default handler ends the process
+            let _ =
+                ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst));
+            replay_command::capture(args, stop)
+        }
+        Command::Press(args) => press_command::run(args),
         Command::Plan(args) => plan_command::run(args),
     };
     match result {

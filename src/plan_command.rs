@@ -1,5 +1,7 @@
 //! `kinesight plan`: a joint-space point-to-point trajectory for a robot, printed as its duration
-//! and samples (text or JSON).
+//! and samples (text or JSON), and with `--rrd`/`--spawn`/`--connect` streamed to rerun (the
+//! robot's links at every sample, the tool's path, joint positions, velocities and
+//! accelerations).
 //!
 //! ```text
 //! kinesight plan --robot rx90 --goal 0.5,-0.3,1.0,0,0.8,0 --profile jerk-limited --rate 100
@@ -57,6 +59,10 @@ pub struct PlanArgs {
     /// double-s; default 10 for them).
     #[arg(long, value_delimiter = ',')]
     pub max_jerk: Option<Vec<f64>>,
+    /// Stream the samples to rerun (`--rrd PATH`, `--spawn`, `--connect [URL]`; none by
+    /// default).
+    #[command(flatten)]
+    pub rerun: crate::run_command::RerunArgs,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -154,6 +160,9 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         }
     };
     let samples = sample_uniform(trajectory.as_ref(), args.rate)?;
+    if let Some(options) = args.rerun.options_if_asked() {
+        log(&robot, &samples, &options).context("streaming to rerun")?;
+    }
     let profile = clap::ValueEnum::to_possible_value(&args.profile)
         .map_or_else(|| format!("{:?}", args.profile), |v| v.get_name().to_string());
     if args.json {
@@ -190,3 +199,44 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// Streams the samples: `frame` = sample number, `sim_time` = its time.
+fn log(
+    robot: &Robot,
+    samples: &[(f64, JointSample)],
+    options: &kinesight_pipeline::viz::RecordingOptions,
+) -> anyhow::Result<()> {
+    use kinesight_pipeline::viz::{Color, Recording, RobotView, Track3, paths};
+    let mut options = options.clone();
+    options.name.get_or_insert_with(|| format!("plan {}", robot.name));
+    let rec = Recording::open(&options)?;
+    rec.log_world_z_up(paths::WORLD)?;
+    let mut view = RobotView::new(paths::ROBOT, robot);
+    view.log_static(&rec, 0.05)?;
+    let n = robot.dof();
+    for (path, symbol) in [
+        (paths::JOINT_POSITIONS, "q"),
+        (paths::JOINT_VELOCITIES, "qd"),
+        (JOINT_ACCELERATIONS, "qdd"),
+    ] {
+        let names: Vec<String> = (1..=n).map(|j| format!("{symbol}_{j}")).collect();
+        rec.log_series_names(path, &names)?;
+    }
+    let mut tool_path = Track3::new(TOOL_PATH, Color::PATH);
+    for (k, (t, s)) in samples.iter().enumerate() {
+        rec.set_time(k as u64, *t)?;
+        view.log(&rec, &s.position)?;
+        tool_path.push(&view.kinematics().world_from_tool);
+        tool_path.log(&rec)?;
+        rec.log_scalars(paths::JOINT_POSITIONS, &s.position)?;
+        rec.log_scalars(paths::JOINT_VELOCITIES, &s.velocity)?;
+        rec.log_scalars(JOINT_ACCELERATIONS, &s.acceleration)?;
+    }
+    rec.finish()?;
+    Ok(())
+}
+
+/// Joint accelerations of a plan.
+const JOINT_ACCELERATIONS: &str = "plots/joints/qdd";
+/// The tool's path of a plan.
+const TOOL_PATH: &str = "world/tool_path";

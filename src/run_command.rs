@@ -2,15 +2,18 @@
 //! a rendered camera, the real detector, a visual law, computed torque) through the threaded
 //! pipeline and prints its summary (iterations, final feature and pose error, per-stage latency
 //! percentiles, dropped frames), readably or as JSON; `--record DIR` writes the run as a
-//! dataset. Feature-level scenarios (crates/servo/scenarios, the ViSP cases V1-V24) run too and
-//! print their checks. Exits non-zero when a run does not converge or fails.
+//! dataset. The run streams to rerun (kinesight-viz's entity tree): `kinesight.rrd` by default,
+//! `--rrd PATH` elsewhere, `--no-rrd` not at all, `--spawn` a viewer, `--connect [URL]` a running
+//! one. Feature-level scenarios (crates/servo/scenarios, the ViSP cases V1-V24) run too and print
+//! their checks (no rerun stream). Exits non-zero when a run does not converge or fails.
 
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use kinesight_pipeline::{Mode, PipelineConfig, RecordSink, Sink, Summary};
+use kinesight_pipeline::viz::{RecordingOptions, Viewer};
+use kinesight_pipeline::{Mode, PipelineConfig, RecordSink, RerunSink, Sink, Summary};
 use kinesight_sim::scenario::{self as sim_scenario, StopReason};
 
 /// Arguments of `kinesight run`.
@@ -28,12 +31,74 @@ pub struct RunArgs {
     /// Record the run (frames, ground truth, joints) as a dataset in this folder.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
     /// With --json: include every frame's record.
     #[arg(long)]
     pub frames: bool,
+}
+
+/// Where a run streams to rerun: `kinesight.rrd` unless `--rrd` or `--no-rrd`, and a viewer
+/// with `--spawn` or `--connect`.
+#[derive(Debug, Args)]
+pub struct RerunArgs {
+    /// Write the rerun recording (.rrd) here instead of kinesight.rrd.
+    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Do not write a rerun recording.
+    #[arg(long)]
+    pub no_rrd: bool,
+    /// Stream to a rerun viewer spawned for the run (rerun-sdk 0.36.3: `$KINESIGHT_RERUN`, the
+    /// venv `cargo xtask install` makes, or `rerun` on PATH).
+    #[arg(long, conflicts_with = "connect")]
+    pub spawn: bool,
+    /// Stream to a running rerun viewer (default URL rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = Viewer::DEFAULT_URL)]
+    pub connect: Option<String>,
+}
+
+impl RerunArgs {
+    /// The recording's options: the .rrd file unless `--no-rrd`, a viewer with `--spawn` or
+    /// `--connect`; `None` when neither.
+    pub fn options(&self) -> Option<RecordingOptions> {
+        let rrd = (!self.no_rrd).then(|| self.rrd.clone().unwrap_or_else(|| DEFAULT_RRD.into()));
+        let viewer = match (&self.connect, self.spawn) {
+            (Some(url), _) => Some(Viewer::Connect(url.clone())),
+            (None, true) => Some(Viewer::Spawn),
+            (None, false) => None,
+        };
+        (rrd.is_some() || viewer.is_some()).then(|| RecordingOptions {
+            rrd,
+            viewer,
+            ..RecordingOptions::default()
+        })
+    }
+
+    /// The options when a flag asked for a recording (`--rrd`, `--spawn`, `--connect`), for
+    /// the commands that do not record by default (`plan`).
+    pub fn options_if_asked(&self) -> Option<RecordingOptions> {
+        if self.given() { self.options() } else { None }
+    }
+
+    /// Whether any flag was given (feature-level runs, which do not stream, say so).
+    fn given(&self) -> bool {
+        self.rrd.is_some() || self.spawn || self.connect.is_some()
+    }
+}
+
+/// Prints where the recording went.
+pub fn print_rerun(options: &RecordingOptions) {
+    if let Some(rrd) = &options.rrd {
+        println!("  rerun:           {} (view it with `rerun {}`)", rrd.display(), rrd.display());
+    }
+    match &options.viewer {
+        Some(Viewer::Spawn) => println!("  rerun:           streamed to a spawned viewer"),
+        Some(Viewer::Connect(url)) => println!("  rerun:           streamed to {url}"),
+        None => {}
+    }
 }
 
 /// `--mode`.
@@ -67,6 +132,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(dir) = &args.record {
         sinks.push(Box::new(RecordSink::new(dir)));
     }
+    let rerun = args.rerun.options();
+    if let Some(options) = &rerun {
+        sinks.push(Box::new(RerunSink::new(options.clone())));
+    }
     let summary = kinesight_pipeline::run(stages.into_stages(), &config, sinks)
         .with_context(|| format!("running {}", scenario.origin))?;
     if args.json {
@@ -78,7 +147,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print_summary(&summary, args.record.as_ref());
+        print_summary(&summary, args.record.as_ref(), rerun.as_ref());
     }
     match &summary.report.stop {
         StopReason::Converged => Ok(()),
@@ -95,7 +164,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
 }
 
-fn print_summary(s: &Summary, record: Option<&PathBuf>) {
+/// Where the run's rerun recording goes without `--rrd`.
+const DEFAULT_RRD: &str = "kinesight.rrd";
+
+fn print_summary(s: &Summary, record: Option<&PathBuf>, rerun: Option<&RecordingOptions>) {
     let r = &s.report;
     println!("scenario {} ({:?} mode)", r.name, s.mode);
     println!(
@@ -142,6 +214,9 @@ fn print_summary(s: &Summary, record: Option<&PathBuf>) {
     if let Some(dir) = record {
         println!("  recorded:        {}", dir.display());
     }
+    if let Some(rerun) = rerun {
+        print_rerun(rerun);
+    }
 }
 
 /// Whether a scenario file is a feature-level one (a `[simulator]` table, no `[camera]`).
@@ -152,6 +227,9 @@ fn is_feature_level(path: &str) -> Result<bool> {
 }
 
 fn run_feature_level(args: &RunArgs) -> Result<()> {
+    if args.rerun.given() {
+        eprintln!("note: feature-level scenarios are not streamed to rerun (no images, no robot)");
+    }
     let path = PathBuf::from(&args.scenario);
     let scenario = kinesight_servo::scenario::Scenario::from_file(&path)?;
     let report = scenario.run().with_context(|| format!("running scenario {}", path.display()))?;

@@ -142,9 +142,36 @@ fn plan_gives_the_book_trapezoid_duration() {
     assert!((v["duration"].as_f64().unwrap() - 2.233333).abs() < 1e-6, "{v}");
 }
 
+/// `kinesight plan --rrd`: the robot and its joints at every sample, in a recording rerun
+/// verifies.
+#[test]
+fn plan_streams_the_robot_to_rerun() {
+    let dir = std::env::temp_dir().join(format!("kinesight-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("plan.rrd").to_string_lossy().into_owned();
+    let v = json(&[
+        "plan",
+        "--robot",
+        "rx90",
+        "--goal",
+        "0.5,-0.3,1.0,0,0.8,0",
+        "--json",
+        "--rrd",
+        &rrd,
+    ]);
+    let samples = v["samples"].as_array().unwrap().len();
+    rerun_rrd(&["verify", &rrd]);
+    let printed = rerun_rrd(&["print", &rrd]);
+    for entity in ["/world/robot/link_6", "/world/tool_path", "/plots/joints/qdd"] {
+        assert!(printed.contains(entity), "{entity} not in the recording:\n{printed}");
+    }
+    assert!(samples > 10, "{samples}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn run_converges_on_the_default_scenario() {
-    let v = json(&["run", "--json"]);
+    let v = json(&["run", "--json", "--no-rrd"]);
     assert_eq!(v["report"]["stop"]["kind"], "converged");
     assert!(v["report"]["final_image_error_px"].as_f64().unwrap() < 0.5);
     assert!(v["report"]["final_translation_error"].as_f64().unwrap() < 1e-3);
@@ -164,7 +191,7 @@ fn run_refuses_a_bad_scenario_field_by_name() {
     .replace("feature_error_px = 0.05", "feature_error_px = -1");
     let path = dir.join("bad.toml");
     std::fs::write(&path, text).unwrap();
-    let out = kinesight(&["run", "--scenario", path.to_str().unwrap()]);
+    let out = kinesight(&["run", "--scenario", path.to_str().unwrap(), "--no-rrd"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("stop.feature_error_px") && err.contains("bad.toml"), "{err}");
@@ -174,13 +201,51 @@ fn run_refuses_a_bad_scenario_field_by_name() {
 fn run_records_a_dataset_that_replays() {
     let dir = std::env::temp_dir().join(format!("kinesight-rec-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = kinesight(&["run", "--scenario", "pbvs-apriltag", "--record", dir.to_str().unwrap()]);
+    let out = kinesight(&[
+        "run",
+        "--scenario",
+        "pbvs-apriltag",
+        "--record",
+        dir.to_str().unwrap(),
+        "--no-rrd",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let out = kinesight(&["replay", dir.to_str().unwrap(), "--tag-size", "0.1", "--json"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
     assert_eq!(summary["detection_rate"].as_f64(), Some(1.0), "{summary}");
+
+    // the same frames as a video file (MJPEG), replayed with the dataset's camera file
+    let dataset = kinesight_dataset::Dataset::open(&dir).unwrap();
+    let video = dir.join("run.avi");
+    let cam = dataset.camera();
+    let mut writer =
+        kinesight_vision::VideoWriter::mjpeg(&video, cam.width as usize, cam.height as usize, 25.0)
+            .unwrap();
+    for k in 0..dataset.len() {
+        writer.write(&dataset.load_frame(k).unwrap()).unwrap();
+    }
+    writer.finish().unwrap();
+    let video = video.to_str().unwrap();
+    let out = kinesight(&["replay", video, "--tag-size", "0.1", "--json"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no camera model") && err.contains("--camera"), "{err}");
+    let camera = dir.join("camera.yaml");
+    let camera = camera.to_str().unwrap();
+    let out = kinesight(&["replay", video, "--camera", camera, "--tag-size", "0.1", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(summary["processed"].as_u64(), Some(dataset.len() as u64), "{summary}");
+    assert_eq!(summary["detection_rate"].as_f64(), Some(1.0), "{summary}");
+
+    // a camera device that is not there: a clear error, naming it
+    let out = kinesight(&["capture", "--camera", "89", "--intrinsics", camera, "--frames", "1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/dev/video89"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -198,4 +263,139 @@ fn calibrate_reproduces_the_opencv_sample_camera() {
     let fx = v["fx"].as_f64().unwrap();
     assert!((fx / 535.916 - 1.0).abs() < 0.005, "{v}");
     assert!(v["rms"].as_f64().unwrap() <= 0.45, "{v}");
+}
+
+/// The rerun executable of the README's test command (`cargo xtask test` sets KINESIGHT_RERUN;
+/// the venv `cargo xtask install` makes is the fallback).
+fn rerun() -> std::path::PathBuf {
+    std::env::var_os("KINESIGHT_RERUN")
+        .map(std::path::PathBuf::from)
+        .or_else(|| {
+            let venv = std::path::Path::new(&std::env::var_os("HOME")?)
+                .join(".cache/kinesight/rerun-venv/bin/rerun");
+            venv.is_file().then_some(venv)
+        })
+        .expect("no rerun CLI: run `cargo xtask install` or set KINESIGHT_RERUN")
+}
+
+fn rerun_rrd<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> String {
+    let out = Command::new(rerun()).arg("rrd").args(args).output().expect("the rerun CLI runs");
+    let shown: Vec<_> = args.iter().map(|a| a.as_ref().to_string_lossy()).collect();
+    assert!(out.status.success(), "rerun rrd {shown:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Rows of `entity`'s chunks that hold `column`, from `rerun rrd print`'s chunk lines
+/// (`Chunk(ID) with N rows (SIZE) - /ENTITY - data columns: [...]`).
+fn rows(printed: &str, entity: &str, column: &str) -> u64 {
+    printed
+        .lines()
+        .filter_map(|line| {
+            let rest = line.strip_prefix("Chunk(")?;
+            let (_, rest) = rest.split_once(") with ")?;
+            let (n, rest) = rest.split_once(" rows")?;
+            let (_, rest) = rest.split_once(" - ")?;
+            let (path, columns) = rest.split_once(" - data columns: ")?;
+            (path == entity && columns.contains(column)).then(|| n.parse::<u64>().ok())?
+        })
+        .sum()
+}
+
+/// `kinesight run --rrd`: the recording verifies with rerun's own CLI (the same version as the
+/// SDK), holds the documented entity tree with one entry per frame, and two lock-step runs hold
+/// the same data once the wall-clock `latency/` series are dropped.
+#[test]
+fn run_streams_a_recording_rerun_verifies_and_reproduces() {
+    let dir = std::env::temp_dir().join(format!("kinesight-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let mut frames = 0;
+    for name in ["a.rrd", "b.rrd"] {
+        let v = json(&["run", "--json", "--rrd", &path(name)]);
+        frames = v["report"]["iterations"].as_u64().unwrap();
+    }
+    rerun_rrd(&["verify", &path("a.rrd")]);
+    let printed = rerun_rrd(&["print", &path("a.rrd")]);
+    // one entry per frame: the rows of the chunks holding each entity's per-frame data
+    for (entity, column) in [
+        ("/world/camera/image", "Image:buffer"),
+        ("/world/camera/image/detected", "Points2D:positions"),
+        ("/world/robot/link_1", "Transform3D:translation"),
+        ("/plots/error_norm", "Scalars:scalars"),
+        ("/plots/joints/q", "Scalars:scalars"),
+    ] {
+        assert_eq!(rows(&printed, entity, column), frames, "{entity} {column}");
+    }
+    for entity in [
+        "/world/camera/image",
+        "/world/camera/image/detected",
+        "/world/camera/image/desired",
+        "/world/robot/link_6",
+        "/world/robot/skeleton",
+        "/world/target",
+        "/plots/error_norm",
+        "/plots/joints/q",
+        "/latency/frame_to_command",
+        "/events",
+    ] {
+        assert!(printed.contains(entity), "{entity} not in the recording:\n{printed}");
+    }
+    // the SDK batches rows into chunks on the wall clock: re-chunk both files the same way
+    // (one chunk per entity) and compare the data, not its order
+    let compact = |from: &str, to: &str| {
+        rerun_rrd(&["optimize", "--max-rows", "1000000", "--max-size", "1GiB", from, "-o", to]);
+    };
+    let compare = |a: &str, b: &str| {
+        let out = Command::new(rerun())
+            .args(["rrd", "compare", "--unordered", a, b])
+            .output()
+            .expect("the rerun CLI runs");
+        out.status.success()
+    };
+    for name in ["a", "b"] {
+        let mut args = vec!["filter".to_string()];
+        for entity in kinesight_pipeline::viz::paths::LATENCY {
+            args.extend(["--drop-entity".into(), entity.into()]);
+        }
+        args.extend(["-o".into(), path(&format!("{name}-sim.rrd")), path(&format!("{name}.rrd"))]);
+        rerun_rrd(&args);
+        compact(&path(&format!("{name}-sim.rrd")), &path(&format!("{name}-sim-compact.rrd")));
+        compact(&path(&format!("{name}.rrd")), &path(&format!("{name}-compact.rrd")));
+    }
+    assert!(
+        compare(&path("a-sim-compact.rrd"), &path("b-sim-compact.rrd")),
+        "two lock-step runs logged different data outside latency/"
+    );
+    // the comparison sees differences: the wall-clock latencies differ from run to run
+    assert!(!compare(&path("a-compact.rrd"), &path("b-compact.rrd")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `kinesight press`: the vision-then-force scenario completes, holds 10 +- 0.5 N while sliding
+/// with a bounded peak at the switch, and its recording shows the forces, the tip and the
+/// phase changes.
+#[test]
+fn press_holds_the_force_and_records_it() {
+    let dir = std::env::temp_dir().join(format!("kinesight-press-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("press.rrd").to_string_lossy().into_owned();
+    let v = json(&["press", "--json", "--rrd", &rrd]);
+    assert_eq!(v["outcome"]["kind"], "completed", "{v}");
+    assert!(v["peak_force_at_switch"].as_f64().unwrap() <= 15.0, "{v}");
+    assert!(v["slide_force_error"].as_f64().unwrap() <= 0.5, "{v}");
+    assert!(v.get("records").is_none(), "records only with --records");
+    rerun_rrd(&["verify", &rrd]);
+    let printed = rerun_rrd(&["print", &rrd]);
+    for entity in [
+        "/plots/force/true",
+        "/plots/force/measured",
+        "/plots/force/reference",
+        "/plots/tip/clearance_mm",
+        "/plots/vision/image_error_px",
+        "/world/tip_path",
+        "/events",
+    ] {
+        assert!(printed.contains(entity), "{entity} not in the recording:\n{printed}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -106,15 +106,20 @@ pub enum DatasetError {
         /// The existing file.
         path: PathBuf,
     },
-    /// A video file: reading videos needs OpenCV's `VideoCapture`, not written yet.
+    /// A video file given where a dataset folder was expected: a video carries no camera
+    /// model, so it is replayed with one given apart ([`crate::Replayer::run_video`]).
     #[error(
-        "{path} is a video file; video input (through OpenCV) is not implemented yet: extract \
-         its frames to PNG files and a frames.csv (datasets/README.md)"
+        "{path} is a video file, not a dataset folder: a video carries no camera model; replay \
+         it with one (`kinesight replay VIDEO --camera FILE`)"
     )]
     VideoUnsupported {
         /// The file.
         path: PathBuf,
     },
+    /// A video file or camera device could not be opened or read (the message names it).
+    #[cfg(feature = "opencv")]
+    #[error("{0}")]
+    Video(#[source] kinesight_vision::CvError),
     /// The tag detector could not be created or failed on a frame.
     #[error("tag detector: {0}")]
     Detector(#[source] kinesight_vision::Error),

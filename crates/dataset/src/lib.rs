@@ -17,9 +17,11 @@
 //!   the run goes on; a [`ReplaySummary`] at the end (frames, skipped with reasons, detection
 //!   rate).
 //!
-//! Video files (through OpenCV's `VideoCapture`) are not read yet: [`Dataset::open`] refuses them
-//! with [`DatasetError::VideoUnsupported`]; the reader will sit behind kinesight-vision's OpenCV
-//! feature.
+//! * [`Replayer::run_video`] (feature `opencv`, on by default): the same replay on a video file
+//!   or a live camera device (kinesight-vision's [`VideoReader`](kinesight_vision::VideoReader),
+//!   OpenCV's videoio) with a camera model given apart, optionally recording what it reads as a
+//!   dataset. [`Dataset::open`] refuses a video file ([`DatasetError::VideoUnsupported`]): it
+//!   carries no camera model.
 //!
 //! Conventions: pixels in OpenCV's convention (pixel centres at integer coordinates), poses
 //! named for what they map (`camera_from_target` is ViSP's `cMo`), pose vectors
@@ -39,6 +41,8 @@ mod writer;
 pub use error::DatasetError;
 pub use format::FrameMeta;
 pub use reader::{Dataset, Layout};
+#[cfg(feature = "opencv")]
+pub use replay::VideoReplay;
 pub use replay::{
     FrameReport, FrameTiming, Progress, ReplayConfig, ReplayEvent, ReplaySummary, Replayer,
     SkippedFrame, TagObservation, TagPose, replay,

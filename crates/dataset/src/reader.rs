@@ -11,7 +11,8 @@ use crate::format::{CAMERA_FILE, FRAMES_CSV, FrameMeta, parse_frames};
 use crate::visp_rbt::{self, VispRbtSequence};
 
 /// File extensions taken for videos (refused until the OpenCV reader exists).
-const VIDEO_EXTENSIONS: &[&str] = &["mp4", "avi", "mkv", "mov", "webm", "mpg", "mpeg", "m4v"];
+pub(crate) const VIDEO_EXTENSIONS: &[&str] =
+    &["mp4", "avi", "mkv", "mov", "webm", "mpg", "mpeg", "m4v"];
 
 /// The layout a dataset was read from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,8 +38,8 @@ pub struct Dataset {
 impl Dataset {
     /// Opens a dataset folder, recognising its layout: `frames.csv` makes it a kinesight
     /// dataset, `color_image_*.png` with `cam.json` or `apriltag_data.json` a ViSP sequence.
-    /// A video file is refused ([`DatasetError::VideoUnsupported`]) until the OpenCV reader
-    /// exists.
+    /// A video file is refused ([`DatasetError::VideoUnsupported`]): it has no camera model;
+    /// [`crate::Replayer::run_video`] replays it with one.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, DatasetError> {
         let path = path.as_ref();
         if path.is_file() {

@@ -174,6 +174,17 @@ pub struct ReplaySummary {
 }
 
 impl ReplaySummary {
+    fn add(&mut self, report: &FrameReport) {
+        self.processed += 1;
+        self.detections += report.tags.len();
+        self.frames_with_detections += usize::from(!report.tags.is_empty());
+        self.pose_failures +=
+            report.tags.iter().filter(|t| matches!(t.pose, TagPose::Failed(_))).count();
+        self.timing.load += report.timing.load;
+        self.timing.detect += report.timing.detect;
+        self.timing.pose += report.timing.pose;
+    }
+
     /// The fraction of processed frames with at least one detection (`None` when no frame was
     /// processed).
     pub fn detection_rate(&self) -> Option<f64> {
@@ -399,14 +410,7 @@ impl Replayer {
             let progress = Progress { done: position + 1, total };
             match self.process_frame(dataset, position) {
                 Ok(report) => {
-                    summary.processed += 1;
-                    summary.detections += report.tags.len();
-                    summary.frames_with_detections += usize::from(!report.tags.is_empty());
-                    summary.pose_failures +=
-                        report.tags.iter().filter(|t| matches!(t.pose, TagPose::Failed(_))).count();
-                    summary.timing.load += report.timing.load;
-                    summary.timing.detect += report.timing.detect;
-                    summary.timing.pose += report.timing.pose;
+                    summary.add(&report);
                     on_event(progress, ReplayEvent::Frame(&report));
                 }
                 Err(error) => {
@@ -426,6 +430,132 @@ impl Replayer {
         summary
     }
 }
+
+/// How [`Replayer::run_video`] reads: how many frames, when to stop, where to record.
+#[cfg(feature = "opencv")]
+#[derive(Debug, Default)]
+pub struct VideoReplay<'a> {
+    /// Stop after this many frames (`None`: to the end of the file; a device runs until
+    /// `stop`).
+    pub max_frames: Option<usize>,
+    /// Raised by another thread (Ctrl-C) to end the replay after the current frame.
+    pub stop: Option<&'a std::sync::atomic::AtomicBool>,
+    /// Record every frame read (the pixels as read, with their timestamps) as a dataset.
+    pub record: Option<&'a mut crate::DatasetWriter>,
+}
+
+#[cfg(feature = "opencv")]
+impl Replayer {
+    /// Replays a video file or a live camera device seen by `camera` (tags of the configured
+    /// size; no poses without one), calling `on_event` after each frame. Frames whose size is
+    /// not the camera's are skipped with the reason; so is a frame the backend fails to decode,
+    /// up to [`MAX_READ_ERRORS`] in a row, which end the replay. A frame's `file` is the
+    /// source's name and the frame's index (`clip.avi#12`, `/dev/video0#12`).
+    pub fn run_video(
+        &mut self,
+        reader: &mut kinesight_vision::VideoReader,
+        camera: &Camera,
+        options: VideoReplay<'_>,
+        mut on_event: impl FnMut(Progress, ReplayEvent<'_>),
+    ) -> ReplaySummary {
+        use kinesight_vision::VideoSource;
+        use std::sync::atomic::Ordering;
+
+        let start = Instant::now();
+        let stem = match reader.source() {
+            VideoSource::File(path) => path.to_string_lossy().into_owned(),
+            VideoSource::Device(index) => format!("/dev/video{index}"),
+        };
+        let announced = reader.frame_count();
+        let total = match (options.max_frames, announced) {
+            (Some(m), Some(n)) => m.min(n),
+            (m, n) => m.or(n).unwrap_or(0),
+        };
+        let mut record = options.record;
+        let mut summary = ReplaySummary::default();
+        let mut image = GrayImage::filled(camera.width as usize, camera.height as usize, 0);
+        let mut errors_in_a_row = 0;
+        let mut position = 0usize;
+        while options.max_frames.is_none_or(|m| position < m)
+            && !options.stop.is_some_and(|s| s.load(Ordering::SeqCst))
+        {
+            let index = position as u64;
+            let file = PathBuf::from(format!("{stem}#{index}"));
+            let progress = Progress { done: position + 1, total: total.max(position + 1) };
+            let t0 = Instant::now();
+            let outcome = match reader.read(&mut image) {
+                Ok(None) => break,
+                Ok(Some(timestamp)) => {
+                    let load = t0.elapsed();
+                    self.video_frame(&image, camera, timestamp, load, &mut record)
+                        .map(|(tags, timing)| FrameReport {
+                            position,
+                            index,
+                            timestamp: Some(timestamp),
+                            file: file.clone(),
+                            tags,
+                            timing,
+                        })
+                        .map_err(|e| (e, false))
+                }
+                Err(e) => Err((DatasetError::Video(e), true)),
+            };
+            position += 1;
+            match outcome {
+                Ok(report) => {
+                    errors_in_a_row = 0;
+                    summary.add(&report);
+                    on_event(progress, ReplayEvent::Frame(&report));
+                }
+                Err((error, read_error)) => {
+                    let skipped = SkippedFrame { position: position - 1, index, file, error };
+                    on_event(progress, ReplayEvent::Skipped(&skipped));
+                    summary.skipped.push(skipped);
+                    errors_in_a_row = if read_error { errors_in_a_row + 1 } else { 0 };
+                    if errors_in_a_row >= MAX_READ_ERRORS {
+                        break;
+                    }
+                }
+            }
+        }
+        summary.frames = position;
+        summary.elapsed = start.elapsed();
+        summary
+    }
+
+    /// One frame read from a video: the camera's size, recorded if asked, then detection and
+    /// pose.
+    fn video_frame(
+        &mut self,
+        image: &GrayImage,
+        camera: &Camera,
+        timestamp: f64,
+        load: Duration,
+        record: &mut Option<&mut crate::DatasetWriter>,
+    ) -> Result<(Vec<TagObservation>, FrameTiming), DatasetError> {
+        if let Some(writer) = record {
+            writer.write_frame(image, &crate::FrameRecord::at(timestamp))?;
+        }
+        if (image.width(), image.height()) != (camera.width as usize, camera.height as usize) {
+            return Err(DatasetError::invalid(
+                "video frame",
+                format!(
+                    "{}x{} pixels, the camera's images are {}x{}",
+                    image.width(),
+                    image.height(),
+                    camera.width,
+                    camera.height
+                ),
+            ));
+        }
+        let (tags, detect, pose) = self.process_image(image, camera, self.config.tag_size)?;
+        Ok((tags, FrameTiming { load, detect, pose }))
+    }
+}
+
+/// Read errors in a row that end a video replay (a device that stopped, a broken file).
+#[cfg(feature = "opencv")]
+pub const MAX_READ_ERRORS: usize = 10;
 
 /// Replays `dataset` with `config` (the library entry point of `kinesight replay DIR`):
 /// [`Replayer::new`] then [`Replayer::run`].

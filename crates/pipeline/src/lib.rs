@@ -24,11 +24,15 @@
 
 mod channel;
 mod record;
+mod rerun_sink;
 mod run;
 mod stats;
 
 pub use channel::{Latest, LatestReceiver, latest};
+/// The rerun logging layer the [`RerunSink`] uses (its options, viewers, entity paths).
+pub use kinesight_viz as viz;
 pub use record::RecordSink;
+pub use rerun_sink::RerunSink;
 pub use run::{
     Event, EventKind, FrameLog, Mode, PipelineConfig, PipelineError, RunInfo, Sink, SinkError,
     StageLatency, Summary, run,

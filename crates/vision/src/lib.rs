@@ -11,6 +11,8 @@
 //!   nonlinear refinement).
 //! * [`moments`]: thresholding, connected components and region moments up to order 3.
 //! * [`image`](mod@image): 8-bit gray images, loaded from PNG and JPEG files.
+//! * On OpenCV (feature `opencv`): [`calib`] (chessboard calibration), [`klt`] (corners and
+//!   tracking), [`lines`], [`video`] (video files and camera devices in, video files out).
 //!
 //! Conventions (those of the whole project): pixel centres at integer coordinates (OpenCV's;
 //! every backend is converted at its boundary); poses are `kinesight_spatial::Pose` named for
@@ -34,6 +36,8 @@ pub mod klt;
 pub mod lines;
 pub mod moments;
 pub mod pose;
+#[cfg(feature = "opencv")]
+pub mod video;
 
 #[cfg(feature = "kornia")]
 pub use apriltag::KorniaTagDetector;
@@ -50,3 +54,5 @@ pub use image::{GrayImage, JpegDecoder, load_gray, load_gray_with};
 pub use klt::{CornerDetector, KltTracker};
 #[cfg(feature = "opencv")]
 pub use lines::{ImageLine, LineDetector};
+#[cfg(feature = "opencv")]
+pub use video::{VideoReader, VideoSource, VideoWriter};

@@ -6,9 +6,16 @@
 //! * `cargo xtask bench`: runs the criterion benches and the peer (Pinocchio) timings.
 //!
 //! Only missing pieces are installed: Debian packages through apt-get (as root, or through sudo),
-//! after checking them with dpkg-query. This crate has no dependencies so that it builds in seconds.
+//! after checking them with dpkg-query; the rerun viewer and CLI (`pip install
+//! rerun-sdk==0.36.3`, the version kinesight-viz's SDK speaks) into a venv under
+//! `~/.cache/kinesight/rerun-venv` when its `rerun --version` is not that version. `run`, `test`
+//! and `bench` give their commands `KINESIGHT_RERUN` (that executable) and the venv's `bin` first
+//! on `PATH`, for the rrd tests and `kinesight run --spawn`. This crate has no dependencies so
+//! that it builds in seconds.
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+use std::time::Instant;
 
 /// Debian packages the workspace's crates need to build or run: OpenBLAS for clarabel's
 /// semidefinite cones (kinesight-identify's physically consistent identification); OpenCV 4.6 with
@@ -16,6 +23,15 @@ use std::process::{Command, ExitCode};
 /// libclang at build time). A C compiler and the Rust toolchain are assumed (cargo itself runs
 /// this).
 const APT_PACKAGES: &[&str] = &["libopenblas-dev", "libopencv-dev", "clang", "libclang-dev"];
+
+/// The rerun viewer/CLI version: the one kinesight-viz's SDK (`rerun = "=0.36.3"`) speaks (keep
+/// in step with `kinesight_viz::RERUN_VERSION`).
+const RERUN_VERSION: &str = "0.36.3";
+/// The venv rerun-sdk goes in, under the home directory (`kinesight_viz::VENV_DIR`).
+const RERUN_VENV: &str = ".cache/kinesight/rerun-venv";
+/// The variable naming the rerun executable for the tests and `kinesight run --spawn`
+/// (`kinesight_viz::RERUN_ENV`).
+const RERUN_ENV: &str = "KINESIGHT_RERUN";
 
 /// The main job: what `cargo xtask run` runs when no arguments are given.
 const MAIN_JOB: &[&[&str]] = &[
@@ -47,14 +63,14 @@ fn main() -> ExitCode {
         Some("run") => run(&args[1..]),
         Some("test") => test(&args[1..]),
         Some("bench") => bench(&args[1..]),
-        Some("install") => install(),
+        Some("install") => install().map(|rerun| println!("rerun: {}", rerun.display())),
         _ => {
             eprintln!(
                 "usage: cargo xtask <command>\n\
                  \n  run [-- ARGS]   build in release mode and run `kinesight ARGS` (default: the main job)\
                  \n  test [--no-lint] check formatting and lints, run every test\
                  \n  bench [ARGS]    run the criterion benches (ARGS go to criterion) and the peer timings\
-                 \n  install         install the system packages the workspace needs"
+                 \n  install         install the system packages and the rerun viewer/CLI the workspace needs"
             );
             Err("unknown or missing command".into())
         }
@@ -80,8 +96,14 @@ fn status(mut command: Command) -> Result {
     if status.success() { Ok(()) } else { Err(format!("{command:?} failed with {status}")) }
 }
 
-fn install() -> Result {
-    let missing: Vec<&str> = APT_PACKAGES.iter().copied().filter(|p| !apt_installed(p)).collect();
+/// Installs what is missing; returns the rerun executable.
+fn install() -> Result<PathBuf> {
+    install_apt(APT_PACKAGES)?;
+    install_rerun()
+}
+
+fn install_apt(packages: &[&str]) -> Result {
+    let missing: Vec<&str> = packages.iter().copied().filter(|p| !apt_installed(p)).collect();
     if missing.is_empty() {
         eprintln!("xtask: system packages: nothing to install");
         return Ok(());
@@ -102,6 +124,64 @@ fn install() -> Result {
     status(install)
 }
 
+/// The venv's rerun, installed (`python3 -m venv`, then `pip install rerun-sdk==VERSION`) when
+/// it is missing or another version. The wheel is large (about 700 MiB installed); the time it
+/// took is printed.
+fn install_rerun() -> Result<PathBuf> {
+    let home = std::env::var_os("HOME").ok_or("HOME is not set: cannot place the rerun venv")?;
+    let venv = Path::new(&home).join(RERUN_VENV);
+    let rerun = venv.join("bin").join("rerun");
+    let version = |rerun: &Path| {
+        Command::new(rerun)
+            .arg("--version")
+            .output()
+            .ok()
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .filter(|v| v.split_whitespace().nth(1) == Some(RERUN_VERSION))
+    };
+    if version(&rerun).is_some() {
+        eprintln!("xtask: rerun {RERUN_VERSION}: {}", rerun.display());
+        return Ok(rerun);
+    }
+    let started = Instant::now();
+    let python = venv.join("bin").join("python");
+    if !python.is_file() {
+        let mut make = Command::new("python3");
+        make.args(["-m", "venv"]).arg(&venv);
+        if status(make).is_err() {
+            // Debian's python3 needs its venv module packaged separately
+            install_apt(&["python3-venv"])?;
+            let mut make = Command::new("python3");
+            make.args(["-m", "venv", "--clear"]).arg(&venv);
+            status(make)?;
+        }
+    }
+    let mut pip = Command::new(&python);
+    pip.args(["-m", "pip", "install", "--quiet", &format!("rerun-sdk=={RERUN_VERSION}")]);
+    status(pip)?;
+    let found = version(&rerun)
+        .ok_or_else(|| format!("{} does not report version {RERUN_VERSION}", rerun.display()))?;
+    eprintln!(
+        "xtask: installed rerun-sdk {RERUN_VERSION} in {:.0} s: {}",
+        started.elapsed().as_secs_f64(),
+        found.trim()
+    );
+    Ok(rerun)
+}
+
+/// Gives a command the rerun executable: `KINESIGHT_RERUN` and its folder first on `PATH`.
+fn with_rerun<'c>(command: &'c mut Command, rerun: &Path) -> &'c mut Command {
+    command.env(RERUN_ENV, rerun);
+    if let Some(bin) = rerun.parent() {
+        let path = std::env::var_os("PATH").unwrap_or_default();
+        let paths = std::iter::once(bin.to_path_buf()).chain(std::env::split_paths(&path));
+        if let Ok(joined) = std::env::join_paths(paths) {
+            command.env("PATH", joined);
+        }
+    }
+    command
+}
+
 fn apt_installed(package: &str) -> bool {
     Command::new("dpkg-query")
         .args(["-W", "-f=${Status}", package])
@@ -110,7 +190,7 @@ fn apt_installed(package: &str) -> bool {
 }
 
 fn run(args: &[String]) -> Result {
-    install()?;
+    let rerun = install()?;
     let mut build = cargo();
     build.args(["build", "--release", "--package", "kinesight"]);
     status(build)?;
@@ -119,20 +199,20 @@ fn run(args: &[String]) -> Result {
     let args: Vec<String> = args.iter().skip_while(|a| *a == "--").cloned().collect();
     if !args.is_empty() {
         let mut c = Command::new(&binary);
-        c.args(&args);
+        with_rerun(c.args(&args), &rerun);
         return status(c);
     }
     for job in MAIN_JOB {
         println!("\n$ kinesight {}", job.join(" "));
         let mut c = Command::new(&binary);
-        c.args(*job);
+        with_rerun(c.args(*job), &rerun);
         status(c)?;
     }
     Ok(())
 }
 
 fn test(args: &[String]) -> Result {
-    install()?;
+    let rerun = install()?;
     let lint = !args.iter().any(|a| a == "--no-lint");
     if lint {
         let mut fmt = cargo();
@@ -145,17 +225,17 @@ fn test(args: &[String]) -> Result {
     // Unit, integration and end-to-end tests, plus each bench run once in test mode so that
     // benches cannot rot; then the documentation examples.
     let mut tests = cargo();
-    tests.args(["test", "--workspace", "--all-targets"]);
+    with_rerun(tests.args(["test", "--workspace", "--all-targets"]), &rerun);
     status(tests)?;
     let mut doc = cargo();
-    doc.args(["test", "--workspace", "--doc"]);
+    with_rerun(doc.args(["test", "--workspace", "--doc"]), &rerun);
     status(doc)
 }
 
 fn bench(args: &[String]) -> Result {
-    install()?;
+    let rerun = install()?;
     let mut benches = cargo();
-    benches.args(["bench", "--workspace", "--"]).args(args);
+    with_rerun(benches.args(["bench", "--workspace", "--"]).args(args), &rerun);
     status(benches)?;
     let peer = "crates/robot/benches/peer/run.sh";
     if std::path::Path::new(peer).exists() {
