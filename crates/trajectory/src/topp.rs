@@ -352,6 +352,44 @@ fn constraint_rows(d: &PathDynamics, limits: &ToppLimits, scheme: Discretization
     rows
 }
 
+/// The checks both TOPP solvers make: positive limits of the right length, finite
+/// non-negative boundary speeds, gravity torques within the torque bounds at every grid point
+/// (the path cannot be held still there: no parameterisation exists).
+pub(crate) fn check_problem(
+    d: &PathDynamics,
+    limits: &ToppLimits,
+    options: &ToppOptions,
+) -> Result<()> {
+    let n = d.dof;
+    check_positive("max_torque", &limits.max_torque, n)?;
+    if let Some(v) = &limits.max_velocity {
+        check_positive("max_velocity", v, n)?;
+    }
+    if let Some(a) = &limits.max_acceleration {
+        check_positive("max_acceleration", a, n)?;
+    }
+    for (what, v) in [("start_speed", options.start_speed), ("end_speed", options.end_speed)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(TrajectoryError::InvalidInput(format!(
+                "{what} must be finite and >= 0, got {v}"
+            )));
+        }
+    }
+    for (k, s) in d.grid.iter().enumerate() {
+        for j in 0..n {
+            if d.g[k * n + j].abs() > limits.max_torque[j] {
+                return Err(TrajectoryError::Infeasible(format!(
+                    "the gravity torque of joint {j} ({:.3} N m) exceeds its bound {} at grid \
+                     index {k} (s = {s:.4})",
+                    d.g[k * n + j],
+                    limits.max_torque[j],
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Drops the constraint rows that cannot bind: the rows of one (interval, grid point) pair are
 /// half-planes in the plane (a_k, b_p), whose intersection (with b_p in [0, b_max]) is a convex
 /// polygon; a row that touches none of its vertices is redundant. Exact: the feasible set does
@@ -446,35 +484,9 @@ pub fn parameterize(
     limits: &ToppLimits,
     options: &ToppOptions,
 ) -> Result<ToppSolution> {
-    let n = d.dof;
-    check_positive("max_torque", &limits.max_torque, n)?;
-    if let Some(v) = &limits.max_velocity {
-        check_positive("max_velocity", v, n)?;
-    }
-    if let Some(a) = &limits.max_acceleration {
-        check_positive("max_acceleration", a, n)?;
-    }
-    for (what, v) in [("start_speed", options.start_speed), ("end_speed", options.end_speed)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(TrajectoryError::InvalidInput(format!(
-                "{what} must be finite and >= 0, got {v}"
-            )));
-        }
-    }
+    check_problem(d, limits, options)?;
     let points = d.grid.len();
     let intervals = points - 1;
-    for k in 0..points {
-        for j in 0..n {
-            if d.g[k * n + j].abs() > limits.max_torque[j] {
-                return Err(TrajectoryError::Infeasible(format!(
-                    "the gravity torque of joint {j} ({:.3} N m) exceeds its bound {} at s = {:.4}",
-                    d.g[k * n + j],
-                    limits.max_torque[j],
-                    d.grid[k]
-                )));
-            }
-        }
-    }
     let xmax = speed_bounds(d, limits);
     let (b_start, b_end) = (options.start_speed.powi(2), options.end_speed.powi(2));
     if points < 3 {

@@ -71,7 +71,7 @@
 //! [`ReachabilityPlanner::plan`] allocates nothing once the planner and the output have held a
 //! problem of that size (only an error message allocates).
 
-use crate::error::{Result, TrajectoryError, check_positive};
+use crate::error::{Result, TrajectoryError};
 use crate::topp::{Discretization, PathDynamics, ToppLimits, ToppOptions, ToppSolution};
 
 /// The bound on `x = s'^2` used when no velocity limit bounds it: reaching it means that no
@@ -483,22 +483,7 @@ fn speed_bound(d: &PathDynamics, limits: &ToppLimits, k: usize) -> f64 {
 /// The checks of topp.rs's `parameterize` (limits, boundary speeds, gravity torques), plus the
 /// consistency of the path coefficients' lengths.
 fn check_inputs(d: &PathDynamics, limits: &ToppLimits, options: &ToppOptions) -> Result<()> {
-    let n = d.dof();
-    let points = d.len();
-    check_positive("max_torque", &limits.max_torque, n)?;
-    if let Some(v) = &limits.max_velocity {
-        check_positive("max_velocity", v, n)?;
-    }
-    if let Some(a) = &limits.max_acceleration {
-        check_positive("max_acceleration", a, n)?;
-    }
-    for (what, v) in [("start_speed", options.start_speed), ("end_speed", options.end_speed)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(TrajectoryError::InvalidInput(format!(
-                "{what} must be finite and >= 0, got {v}"
-            )));
-        }
-    }
+    let (n, points) = (d.dof(), d.len());
     let len = points * n;
     if points < 2
         || [&d.q, &d.qs, &d.qss, &d.m, &d.beta, &d.g].iter().any(|v| v.len() != len)
@@ -509,20 +494,7 @@ fn check_inputs(d: &PathDynamics, limits: &ToppLimits, options: &ToppOptions) ->
                 .into(),
         ));
     }
-    for k in 0..points {
-        for j in 0..n {
-            if d.g[k * n + j].abs() > limits.max_torque[j] {
-                return Err(TrajectoryError::Infeasible(format!(
-                    "the gravity torque of joint {j} ({:.3} N m) exceeds its bound {} at grid \
-                     index {k} (s = {:.4})",
-                    d.g[k * n + j],
-                    limits.max_torque[j],
-                    d.grid[k]
-                )));
-            }
-        }
-    }
-    Ok(())
+    crate::topp::check_problem(d, limits, options)
 }
 
 /// Solves the time-optimal parameterisation by reachability analysis with a fresh
