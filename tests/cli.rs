@@ -399,3 +399,36 @@ fn press_holds_the_force_and_records_it() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `kinesight run --connect URL`: the run streams to a running rerun server (here `rerun --save`,
+/// which writes what it receives to a file, headless), which receives every frame.
+#[test]
+fn run_streams_to_a_running_viewer() {
+    let dir = std::env::temp_dir().join(format!("kinesight-connect-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let saved = dir.join("received.rrd");
+    // a free port: bind port 0, note it, let it go
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let mut server = Command::new(rerun())
+        .args(["--port", &port.to_string(), "--save"])
+        .arg(&saved)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("rerun --save starts");
+    let listening = (0..100).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        std::net::TcpStream::connect(("127.0.0.1", port)).is_ok()
+    });
+    assert!(listening, "rerun --save did not listen on port {port}");
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let v = json(&["run", "--json", "--no-rrd", "--connect", &url]);
+    let frames = v["report"]["iterations"].as_u64().unwrap();
+    // rerun stops saving on Ctrl-C (SIGINT), closing the file
+    let _ = Command::new("kill").args(["-INT", &server.id().to_string()]).status();
+    let _ = server.wait();
+    let printed = rerun_rrd(&["print", saved.to_str().unwrap()]);
+    assert_eq!(rows(&printed, "/world/camera/image", "Image:buffer"), frames, "{printed}");
+    assert_eq!(rows(&printed, "/plots/error_norm", "Scalars:scalars"), frames);
+    let _ = std::fs::remove_dir_all(&dir);
+}
