@@ -1,5 +1,5 @@
-//! Straight lines (feature `opencv`): segments from OpenCV (LSD, or Canny + probabilistic
-//! Hough), merged into infinite lines, each refined by a least-squares fit on sub-pixel edge
+//! Straight lines (feature `opencv`): segments from OpenCV (LSD, the default; Canny edge
+//! chains split by Douglas-Peucker; or Canny + probabilistic Hough), merged into infinite lines, each refined by a least-squares fit on sub-pixel edge
 //! points and given as `(rho, theta)` in normalized coordinates, the convention of
 //! `kinesight_servo`'s line feature.
 //!
@@ -16,8 +16,10 @@
 //!
 //! # Method
 //!
-//! 1. Segments: LSD (`cv::createLineSegmentDetector`) or `cv::Canny` + `cv::HoughLinesP`;
-//!    segments shorter than [`LineConfig::min_segment_length`] are dropped.
+//! 1. Segments: LSD (`cv::createLineSegmentDetector`, default); `cv::Canny` edge chains
+//!    (`cv::findContours`) cut into straight pieces by Douglas-Peucker, each piece moved onto
+//!    the least-squares line of its pixels; or `cv::Canny` + `cv::HoughLinesP`; segments
+//!    shorter than [`LineConfig::min_segment_length`] are dropped.
 //! 2. Polarity: the sign of the intensity step across each segment's middle.
 //! 3. Merging, longest segment first: a segment joins a line when their oriented normals differ
 //!    by less than [`LineConfig::merge_angle`] and both its (undistorted) end points lie within
@@ -70,9 +72,12 @@ pub enum SegmentDetector {
         density: f64,
     },
     /// `cv::Canny` (3x3 Sobel, L2 gradient), its edge chains (`cv::findContours`) split into
-    /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`). The fastest (about 4x LSD's
-    /// speed), but experimental: it gives more spurious short lines than LSD and fails some
-    /// of the accuracy tests that LSD passes (tests/lines.rs runs LSD).
+    /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each closed chain cut at its
+    /// point farthest from its start first), each piece's ends projected on the least-squares
+    /// line of its pixels. About 7x LSD's speed on 640x480 frames and as accurate on the
+    /// synthetic tests (tests/lines.rs runs it on all of them), but not the default yet: in
+    /// the closed-loop lines-square scenario (crates/sim) it loses two of the square's four
+    /// lines after about 100 frames, where LSD converges.
     Contours {
         /// Canny's low hysteresis threshold.
         canny_low: f64,
@@ -110,9 +115,10 @@ impl SegmentDetector {
         }
     }
 
-    /// Canny (50, 150), edge chains split at 1 px.
+    /// Canny (50, 150), edge chains split at 2 px (at 1 px, Canny's rounded corners split off
+    /// short bent pieces that no longer merge with their side).
     pub const fn contours() -> Self {
-        SegmentDetector::Contours { canny_low: 50.0, canny_high: 150.0, tolerance: 1.0 }
+        SegmentDetector::Contours { canny_low: 50.0, canny_high: 150.0, tolerance: 2.0 }
     }
 
     /// Canny (50, 150) + probabilistic Hough (1 px, 0.5 deg, 40 votes, gaps up to 3 px).
@@ -395,6 +401,7 @@ pub struct LineDetector {
     edges: Mat,
     hough_out: Vector<Vec4i>,
     contours: Vector<Vector<Point>>,
+    half: Vector<Point>,
     piece: Vector<Point>,
     raw: Vec<Segment>,
     segs: Vec<SegInfo>,
@@ -439,6 +446,7 @@ impl LineDetector {
             edges: Mat::default(),
             hough_out: Vector::new(),
             contours: Vector::new(),
+            half: Vector::new(),
             piece: Vector::new(),
             raw: Vec::new(),
             segs: Vec::new(),
@@ -566,24 +574,56 @@ impl LineDetector {
                     if (chain.len() as f64) < self.config.min_segment_length {
                         continue;
                     }
-                    imgproc::approx_poly_dp(&chain, &mut self.piece, tolerance, false)
-                        .call("approxPolyDP")?;
-                    // A thin edge's chain runs out and back: each piece comes twice (the
-                    // merge folds them; the second pass is skipped by keeping pieces whose
-                    // first end is before the second in raster order).
-                    for k in 1..self.piece.len() {
-                        let (p, q) = (
-                            self.piece.get(k - 1).call("Vector::get")?,
-                            self.piece.get(k).call("Vector::get")?,
-                        );
-                        if (p.y, p.x) > (q.y, q.x) {
+                    // A contour is a loop (a thin edge's chain runs out and back): its two
+                    // ends are neighbours, and Douglas-Peucker measures distances to the
+                    // line through them, which for a straight edge holds every point, so
+                    // nothing would split. Split the loop at its point farthest from the
+                    // start and simplify each half.
+                    let first = chain.get(0).call("Vector::get")?;
+                    let (mut far, mut far_d2) = (0, 0);
+                    for (k, p) in chain.iter().enumerate() {
+                        let d2 = (p.x - first.x).pow(2) + (p.y - first.y).pow(2);
+                        if d2 > far_d2 {
+                            (far, far_d2) = (k, d2);
+                        }
+                    }
+                    for half in [0..far + 1, far..chain.len()] {
+                        self.half.clear();
+                        for k in half {
+                            self.half.push(chain.get(k).call("Vector::get")?);
+                        }
+                        if self.half.len() < 2 {
                             continue;
                         }
-                        let seg = Segment {
-                            a: Point2::new(p.x as f64, p.y as f64),
-                            b: Point2::new(q.x as f64, q.y as f64),
-                        };
-                        if (seg.b - seg.a).norm_squared() >= min_len2 {
+                        imgproc::approx_poly_dp(&self.half, &mut self.piece, tolerance, false)
+                            .call("approxPolyDP")?;
+                        // Each piece of a thin edge comes twice, once per direction: keep the
+                        // one whose first end is before the second in raster order. The
+                        // piece's ends are the chain's pixels at its vertices, projected on the
+                        // least-squares line of the pixels between them (the vertices alone
+                        // are a pixel off, enough to tilt a short piece past merge_angle).
+                        let mut start = 0;
+                        for k in 1..self.piece.len() {
+                            let (p, q) = (
+                                self.piece.get(k - 1).call("Vector::get")?,
+                                self.piece.get(k).call("Vector::get")?,
+                            );
+                            let end = (start..self.half.len())
+                                .find(|&i| self.half.get(i).is_ok_and(|h| h == q))
+                                .unwrap_or(self.half.len() - 1);
+                            let range = start..end + 1;
+                            start = end;
+                            if (p.y, p.x) > (q.y, q.x) {
+                                continue;
+                            }
+                            let (a, b) = (
+                                Point2::new(p.x as f64, p.y as f64),
+                                Point2::new(q.x as f64, q.y as f64),
+                            );
+                            if (b - a).norm_squared() < min_len2 {
+                                continue;
+                            }
+                            let seg = fit_chain(&self.half, range, a, b);
                             self.raw.push(seg);
                         }
                     }
@@ -903,6 +943,40 @@ fn bilinear(image: &GrayImage, x: f64, y: f64) -> Option<f64> {
     let i = y0 * w + x0;
     let (p00, p01, p10, p11) = (d[i] as f64, d[i + 1] as f64, d[i + w] as f64, d[i + w + 1] as f64);
     Some((1.0 - fy) * (p00 + fx * (p01 - p00)) + fy * (p10 + fx * (p11 - p10)))
+}
+
+/// The segment from `a` to `b` moved onto the total-least-squares line of the chain pixels
+/// `chain[range]` (their centroid and principal direction): `a` and `b` projected on it.
+fn fit_chain(
+    chain: &Vector<Point>,
+    range: std::ops::Range<usize>,
+    a: Point2<f64>,
+    b: Point2<f64>,
+) -> Segment {
+    let n = range.len() as f64;
+    if n < 3.0 {
+        return Segment { a, b };
+    }
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for i in range.clone() {
+        let p = chain.get(i).unwrap_or_default();
+        sx += p.x as f64;
+        sy += p.y as f64;
+    }
+    let c = Vector2::new(sx / n, sy / n);
+    let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
+    for i in range {
+        let p = chain.get(i).unwrap_or_default();
+        let d = Vector2::new(p.x as f64, p.y as f64) - c;
+        xx += d.x * d.x;
+        xy += d.x * d.y;
+        yy += d.y * d.y;
+    }
+    // principal direction of [[xx, xy], [xy, yy]]
+    let angle = 0.5 * (2.0 * xy).atan2(xx - yy);
+    let t = Vector2::new(angle.cos(), angle.sin());
+    let project = |p: Point2<f64>| Point2::from(c + t * t.dot(&(p.coords - c)));
+    Segment { a: project(a), b: project(b) }
 }
 
 #[cfg(test)]

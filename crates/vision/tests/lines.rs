@@ -73,6 +73,11 @@ fn render(w: usize, h: usize, lines: &[(Vector2<f64>, f64)], sigma: f64, seed: u
     GrayImage::new(w, h, data).unwrap()
 }
 
+/// The Canny-contours backend's settings (the default but for the segments).
+fn contours() -> LineConfig {
+    LineConfig { segments: SegmentDetector::contours(), ..LineConfig::default() }
+}
+
 fn pinhole(w: u32, h: u32) -> Camera {
     Camera::pinhole(Intrinsics::new(500.0, 480.0, (w as f64 - 1.0) / 2.0 + 3.2, 118.7), w, h)
         .unwrap()
@@ -112,11 +117,10 @@ fn closest(lines: &[ImageLine], n: Vector2<f64>, c: f64) -> Option<&ImageLine> {
 /// 0.006 deg noise-free; within 0.03 px and 0.01 deg with Gaussian noise of 2 gray levels, and
 /// 0.06 px, 0.02 deg with 5 gray levels (contrast 140). Measured: 0.0097 px, 0.0031 deg
 /// (noise-free); 0.0100 px, 0.0029 deg (sigma 2).
-#[test]
-fn random_lines_are_found_to_sub_pixel_accuracy() {
+fn random_lines_are_found_to_sub_pixel_accuracy_with(config: LineConfig) {
     let (w, h) = (320usize, 240usize);
     let camera = pinhole(w as u32, h as u32);
-    let mut detector = LineDetector::new(LineConfig::default()).unwrap();
+    let mut detector = LineDetector::new(config).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for (sigma, tol_px, tol_deg) in [(0.0, 0.02, 0.006), (2.0, 0.03, 0.01), (5.0, 0.06, 0.02)] {
         let (mut worst_px, mut worst_deg) = (0.0f64, 0.0f64);
@@ -150,13 +154,23 @@ fn random_lines_are_found_to_sub_pixel_accuracy() {
     }
 }
 
+#[test]
+fn random_lines_are_found_to_sub_pixel_accuracy() {
+    random_lines_are_found_to_sub_pixel_accuracy_with(LineConfig::default());
+}
+
+/// The same with the Canny-contours segments.
+#[test]
+fn random_lines_are_found_to_sub_pixel_accuracy_contours() {
+    random_lines_are_found_to_sub_pixel_accuracy_with(contours());
+}
+
 /// Vertical, horizontal and diagonal edges at sub-pixel offsets (0, 1/4, 1/2, 0.8 px from a
 /// pixel centre): within 0.02 px and 1e-3 rad (measured: 0.012 px).
-#[test]
-fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets() {
+fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(config: LineConfig) {
     let (w, h) = (200usize, 160usize);
     let camera = pinhole(w as u32, h as u32);
-    let mut detector = LineDetector::new(LineConfig::default()).unwrap();
+    let mut detector = LineDetector::new(config).unwrap();
     let mut worst = 0.0f64;
     for phi in [0.0, std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_4, 2.0] {
         for frac in [0.0, 0.25, 0.5, 0.8] {
@@ -172,10 +186,20 @@ fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets() {
     eprintln!("axis/diagonal edges: worst {worst:.5} px");
 }
 
+#[test]
+fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets() {
+    axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(LineConfig::default());
+}
+
+/// The same with the Canny-contours segments.
+#[test]
+fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_contours() {
+    axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(contours());
+}
+
 /// A bright quadrilateral: its four sides, each within 0.05 px (corners excluded from the
 /// truth's comparison by the fit's outlier rejection), and nothing else of note.
-#[test]
-fn a_quadrilateral_gives_its_four_sides() {
+fn a_quadrilateral_gives_its_four_sides_with(config: LineConfig) {
     let (w, h) = (320usize, 240usize);
     let camera = pinhole(w as u32, h as u32);
     let corners = [
@@ -198,7 +222,7 @@ fn a_quadrilateral_gives_its_four_sides() {
         assert!(n.dot(&centre) > *c, "normals point inwards");
     }
     let img = render(w, h, &sides, 1.0, 3);
-    let mut detector = LineDetector::new(LineConfig::default()).unwrap();
+    let mut detector = LineDetector::new(config).unwrap();
     let lines = detector.detect(&img, &camera).unwrap().to_vec();
     assert!(lines.len() >= 4, "{} lines", lines.len());
     for (i, (n, c)) in sides.iter().enumerate() {
@@ -214,7 +238,10 @@ fn a_quadrilateral_gives_its_four_sides() {
         // Its end points are near the corners (within the corner zone LSD leaves out).
         let (s0, s1) = (t.dot(&l.ends[0].coords), t.dot(&l.ends[1].coords));
         let (ta, tb) = (t.dot(&a), t.dot(&b));
-        assert!((s0.min(s1) - ta.min(tb)).abs() < 8.0 && (s0.max(s1) - ta.max(tb)).abs() < 8.0);
+        assert!(
+            (s0.min(s1) - ta.min(tb)).abs() < 8.0 && (s0.max(s1) - ta.max(tb)).abs() < 8.0,
+            "side {i}: ends at {s0:.1}, {s1:.1} along the side, corners at {ta:.1}, {tb:.1}"
+        );
     }
     // The four sides are the four best-supported lines.
     for l in &lines[..4] {
@@ -222,6 +249,17 @@ fn a_quadrilateral_gives_its_four_sides() {
             closest(std::slice::from_ref(l), *n, *c).is_some_and(|l| (l.rho_px - c).abs() < 0.1)
         }));
     }
+}
+
+#[test]
+fn a_quadrilateral_gives_its_four_sides() {
+    a_quadrilateral_gives_its_four_sides_with(LineConfig::default());
+}
+
+/// The same with the Canny-contours segments.
+#[test]
+fn a_quadrilateral_gives_its_four_sides_contours() {
+    a_quadrilateral_gives_its_four_sides_with(contours());
 }
 
 /// The `(rho, theta)` of a 3-D line's image equals kinesight-servo's `LineFeature` of the same
@@ -385,12 +423,11 @@ fn detection_does_not_allocate_after_warm_up() {
 /// The ViSP moving-edge sequence (365x256, one dark/bright straight edge): on each frame the
 /// best line spans most of the edge (> 200 px, rms < 0.5 px), few other lines are found, and
 /// the edge's (rho, theta) moves smoothly from frame to frame (< 3 deg, < 0.05 in rho).
-#[test]
-fn visp_line_sequence() {
+fn visp_line_sequence_with(config: LineConfig) {
     let dir = require_testdata!("visp-images-line-ellipse/line");
     // No calibration ships with the sequence: a nominal pinhole camera.
     let camera = Camera::pinhole(Intrinsics::new(600.0, 600.0, 182.0, 127.5), 365, 256).unwrap();
-    let mut detector = LineDetector::new(LineConfig::default()).unwrap();
+    let mut detector = LineDetector::new(config).unwrap();
     let mut previous: Option<ImageLine> = None;
     for i in 1..=10 {
         let img = kinesight_vision::load_gray(dir.join(format!("image.{i:04}.png"))).unwrap();
@@ -414,6 +451,17 @@ fn visp_line_sequence() {
         }
         previous = Some(best);
     }
+}
+
+#[test]
+fn visp_line_sequence() {
+    visp_line_sequence_with(LineConfig::default());
+}
+
+/// The same with the Canny-contours segments.
+#[test]
+fn visp_line_sequence_contours() {
+    visp_line_sequence_with(contours());
 }
 
 /// OpenCV's line samples: plausible line counts (smoke; no numeric ground truth) and lines
