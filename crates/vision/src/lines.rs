@@ -72,12 +72,13 @@ pub enum SegmentDetector {
         density: f64,
     },
     /// `cv::Canny` (3x3 Sobel, L2 gradient), its edge chains (`cv::findContours`) split into
-    /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each closed chain cut at its
-    /// point farthest from its start first), each piece's ends projected on the least-squares
-    /// line of its pixels. About 7x LSD's speed on 640x480 frames and as accurate on the
-    /// synthetic tests (tests/lines.rs runs it on all of them), but not the default yet: in
-    /// the closed-loop lines-square scenario (crates/sim) it loses two of the square's four
-    /// lines after about 100 frames, where LSD converges.
+    /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each chain cut at its point
+    /// farthest from its start first; holes, which repeat their boundary, skipped), each
+    /// piece's ends projected on the least-squares line of its pixels. About 7x LSD's speed
+    /// on 640x480 frames and as accurate on the synthetic and ViSP tests (tests/lines.rs runs
+    /// them all with it), but not the default yet: in the closed-loop lines-square scenario
+    /// (crates/sim) a short line at a corner of the square, of higher contrast than its sides,
+    /// is picked among the 4 strongest from frame 95 on and the servo diverges.
     Contours {
         /// Canny's low hysteresis threshold.
         canny_low: f64,
@@ -401,6 +402,7 @@ pub struct LineDetector {
     edges: Mat,
     hough_out: Vector<Vec4i>,
     contours: Vector<Vector<Point>>,
+    hierarchy: Vector<Vec4i>,
     half: Vector<Point>,
     piece: Vector<Point>,
     raw: Vec<Segment>,
@@ -446,6 +448,7 @@ impl LineDetector {
             edges: Mat::default(),
             hough_out: Vector::new(),
             contours: Vector::new(),
+            hierarchy: Vector::new(),
             half: Vector::new(),
             piece: Vector::new(),
             raw: Vec::new(),
@@ -562,23 +565,30 @@ impl LineDetector {
             (None, SegmentDetector::Contours { canny_low, canny_high, tolerance }) => {
                 imgproc::canny(&mat, &mut self.edges, canny_low, canny_high, 3, true)
                     .call("Canny")?;
-                imgproc::find_contours(
+                // Two levels: the outer boundaries of the edge pixels, and the holes inside
+                // them. A thin closed edge (a square's outline) is an outer boundary with a
+                // hole that runs the same loop the other way; a thin open edge is an outer
+                // boundary alone that runs out along it and back.
+                imgproc::find_contours_with_hierarchy(
                     &self.edges,
                     &mut self.contours,
-                    imgproc::RETR_LIST,
+                    &mut self.hierarchy,
+                    imgproc::RETR_CCOMP,
                     imgproc::CHAIN_APPROX_NONE,
                     Point::new(0, 0),
                 )
                 .call("findContours")?;
-                for chain in self.contours.iter() {
-                    if (chain.len() as f64) < self.config.min_segment_length {
+                for (index, chain) in self.contours.iter().enumerate() {
+                    let [_, _, child, parent] = *self.hierarchy.get(index).call("Vector::get")?;
+                    // a hole repeats its outer boundary's loop
+                    if parent >= 0 || (chain.len() as f64) < self.config.min_segment_length {
                         continue;
                     }
-                    // A contour is a loop (a thin edge's chain runs out and back): its two
-                    // ends are neighbours, and Douglas-Peucker measures distances to the
-                    // line through them, which for a straight edge holds every point, so
-                    // nothing would split. Split the loop at its point farthest from the
-                    // start and simplify each half.
+                    // Douglas-Peucker measures distances to the line through the chain's two
+                    // ends, neighbours on a loop, which for a straight edge holds every point:
+                    // cut the loop at its point farthest from the start. A closed edge's
+                    // loop is all of it (both halves); an open edge's out-and-back loop is
+                    // its first half.
                     let first = chain.get(0).call("Vector::get")?;
                     let (mut far, mut far_d2) = (0, 0);
                     for (k, p) in chain.iter().enumerate() {
@@ -587,21 +597,26 @@ impl LineDetector {
                             (far, far_d2) = (k, d2);
                         }
                     }
-                    for half in [0..far + 1, far..chain.len()] {
+                    let closed = child >= 0;
+                    let halves = [0..far + 1, if closed { far..chain.len() } else { 0..0 }];
+                    for half in halves {
                         self.half.clear();
                         for k in half {
                             self.half.push(chain.get(k).call("Vector::get")?);
+                        }
+                        if closed && self.half.len() > 1 && far > 0 {
+                            // close the loop: the second half ends where the first began
+                            self.half.push(first);
                         }
                         if self.half.len() < 2 {
                             continue;
                         }
                         imgproc::approx_poly_dp(&self.half, &mut self.piece, tolerance, false)
                             .call("approxPolyDP")?;
-                        // Each piece of a thin edge comes twice, once per direction: keep the
-                        // one whose first end is before the second in raster order. The
-                        // piece's ends are the chain's pixels at its vertices, projected on the
-                        // least-squares line of the pixels between them (the vertices alone
-                        // are a pixel off, enough to tilt a short piece past merge_angle).
+                        // The piece's ends are the chain's pixels at its vertices, projected
+                        // on the least-squares line of the pixels between them (the vertices
+                        // alone are a pixel off, enough to tilt a short piece past
+                        // merge_angle).
                         let mut start = 0;
                         for k in 1..self.piece.len() {
                             let (p, q) = (
@@ -613,18 +628,13 @@ impl LineDetector {
                                 .unwrap_or(self.half.len() - 1);
                             let range = start..end + 1;
                             start = end;
-                            if (p.y, p.x) > (q.y, q.x) {
-                                continue;
-                            }
                             let (a, b) = (
                                 Point2::new(p.x as f64, p.y as f64),
                                 Point2::new(q.x as f64, q.y as f64),
                             );
-                            if (b - a).norm_squared() < min_len2 {
-                                continue;
+                            if (b - a).norm_squared() >= min_len2 {
+                                self.raw.push(fit_chain(&self.half, range, a, b));
                             }
-                            let seg = fit_chain(&self.half, range, a, b);
-                            self.raw.push(seg);
                         }
                     }
                 }
