@@ -1,5 +1,5 @@
-//! Straight lines (feature `opencv`): segments from OpenCV (LSD, the default; Canny edge
-//! chains split by Douglas-Peucker; or Canny + probabilistic Hough), merged into infinite lines, each refined by a least-squares fit on sub-pixel edge
+//! Straight lines (feature `opencv`): segments from OpenCV (Canny edge chains split by
+//! Douglas-Peucker, the default; LSD; or Canny + probabilistic Hough), merged into infinite lines, each refined by a least-squares fit on sub-pixel edge
 //! points and given as `(rho, theta)` in normalized coordinates, the convention of
 //! `kinesight_servo`'s line feature.
 //!
@@ -16,9 +16,9 @@
 //!
 //! # Method
 //!
-//! 1. Segments: LSD (`cv::createLineSegmentDetector`, default); `cv::Canny` edge chains
-//!    (`cv::findContours`) cut into straight pieces by Douglas-Peucker, each piece moved onto
-//!    the least-squares line of its pixels; or `cv::Canny` + `cv::HoughLinesP`; segments
+//! 1. Segments: `cv::Canny` edge chains (`cv::findContours`) cut into straight pieces by
+//!    Douglas-Peucker, each piece moved onto the least-squares line of its pixels (default);
+//!    LSD (`cv::createLineSegmentDetector`); or `cv::Canny` + `cv::HoughLinesP`; segments
 //!    shorter than [`LineConfig::min_segment_length`] are dropped.
 //! 2. Polarity: the sign of the intensity step across each segment's middle.
 //! 3. Merging, longest segment first: a segment joins a line when their oriented normals differ
@@ -74,11 +74,10 @@ pub enum SegmentDetector {
     /// `cv::Canny` (3x3 Sobel, L2 gradient), its edge chains (`cv::findContours`) split into
     /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each chain cut at its point
     /// farthest from its start first; holes, which repeat their boundary, skipped), each
-    /// piece's ends projected on the least-squares line of its pixels. About 7x LSD's speed
-    /// on 640x480 frames and as accurate on the synthetic and ViSP tests (tests/lines.rs runs
-    /// them all with it), but not the default yet: in the closed-loop lines-square scenario
-    /// (crates/sim) a short line at a corner of the square, of higher contrast than its sides,
-    /// is picked among the 4 strongest from frame 95 on and the servo diverges.
+    /// piece's ends projected on the least-squares line of its pixels. The default: about 7x
+    /// LSD's speed on 640x480 frames (1.2 ms on ViSP's castle), as accurate on the synthetic
+    /// and ViSP tests (tests/lines.rs runs them with both), and the lines-square closed loop
+    /// converges with it as with LSD.
     Contours {
         /// Canny's low hysteresis threshold.
         canny_low: f64,
@@ -138,7 +137,7 @@ impl SegmentDetector {
 /// Settings of the [`LineDetector`] (the steps are in the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LineConfig {
-    /// Step 1's detector. Default [`SegmentDetector::lsd`].
+    /// Step 1's detector. Default [`SegmentDetector::contours`].
     pub segments: SegmentDetector,
     /// Segments shorter than this (pixels) are dropped. Default 10.
     pub min_segment_length: f64,
@@ -164,7 +163,7 @@ pub struct LineConfig {
 impl Default for LineConfig {
     fn default() -> Self {
         Self {
-            segments: SegmentDetector::lsd(),
+            segments: SegmentDetector::contours(),
             min_segment_length: 10.0,
             merge_angle: 2f64.to_radians(),
             merge_distance: 1.5,

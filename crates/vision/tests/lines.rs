@@ -73,9 +73,9 @@ fn render(w: usize, h: usize, lines: &[(Vector2<f64>, f64)], sigma: f64, seed: u
     GrayImage::new(w, h, data).unwrap()
 }
 
-/// The Canny-contours backend's settings (the default but for the segments).
-fn contours() -> LineConfig {
-    LineConfig { segments: SegmentDetector::contours(), ..LineConfig::default() }
+/// The LSD backend's settings (the default but for the segments).
+fn lsd() -> LineConfig {
+    LineConfig { segments: SegmentDetector::lsd(), ..LineConfig::default() }
 }
 
 fn pinhole(w: u32, h: u32) -> Camera {
@@ -159,10 +159,10 @@ fn random_lines_are_found_to_sub_pixel_accuracy() {
     random_lines_are_found_to_sub_pixel_accuracy_with(LineConfig::default());
 }
 
-/// The same with the Canny-contours segments.
+/// The same with LSD segments.
 #[test]
-fn random_lines_are_found_to_sub_pixel_accuracy_contours() {
-    random_lines_are_found_to_sub_pixel_accuracy_with(contours());
+fn random_lines_are_found_to_sub_pixel_accuracy_lsd() {
+    random_lines_are_found_to_sub_pixel_accuracy_with(lsd());
 }
 
 /// Vertical, horizontal and diagonal edges at sub-pixel offsets (0, 1/4, 1/2, 0.8 px from a
@@ -191,10 +191,10 @@ fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets() {
     axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(LineConfig::default());
 }
 
-/// The same with the Canny-contours segments.
+/// The same with LSD segments.
 #[test]
-fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_contours() {
-    axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(contours());
+fn axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_lsd() {
+    axis_aligned_and_diagonal_edges_at_sub_pixel_offsets_with(lsd());
 }
 
 /// A bright quadrilateral: its four sides, each within 0.05 px (corners excluded from the
@@ -256,10 +256,10 @@ fn a_quadrilateral_gives_its_four_sides() {
     a_quadrilateral_gives_its_four_sides_with(LineConfig::default());
 }
 
-/// The same with the Canny-contours segments.
+/// The same with LSD segments.
 #[test]
-fn a_quadrilateral_gives_its_four_sides_contours() {
-    a_quadrilateral_gives_its_four_sides_with(contours());
+fn a_quadrilateral_gives_its_four_sides_lsd() {
+    a_quadrilateral_gives_its_four_sides_with(lsd());
 }
 
 /// The `(rho, theta)` of a 3-D line's image equals kinesight-servo's `LineFeature` of the same
@@ -458,10 +458,10 @@ fn visp_line_sequence() {
     visp_line_sequence_with(LineConfig::default());
 }
 
-/// The same with the Canny-contours segments.
+/// The same with LSD segments.
 #[test]
-fn visp_line_sequence_contours() {
-    visp_line_sequence_with(contours());
+fn visp_line_sequence_lsd() {
+    visp_line_sequence_with(lsd());
 }
 
 /// OpenCV's line samples: plausible line counts (smoke; no numeric ground truth) and lines

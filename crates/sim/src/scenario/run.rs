@@ -276,8 +276,11 @@ impl Perception {
         if let Some(detector) = self.lines.as_mut() {
             let found = detector.detect(image, &self.camera)?;
             // the square's edges (black on white) are the 4 strongest steps; the sheet's edges
-            // (white on the gray background) are weaker
-            let mut best: Vec<&kinesight_vision::ImageLine> = found.iter().collect();
+            // (white on the gray background) are weaker; short pieces (a corner's edge
+            // pixels can give one of higher contrast than the sides) are not the square's
+            let longest = found.iter().map(|l| l.length).fold(0.0, f64::max);
+            let mut best: Vec<&kinesight_vision::ImageLine> =
+                found.iter().filter(|l| l.length >= 0.25 * longest).collect();
             best.sort_by(|a, b| b.contrast.total_cmp(&a.contrast));
             if best.len() < 4 {
                 return Ok(Measurement::Lost {
