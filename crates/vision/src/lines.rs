@@ -75,7 +75,7 @@ pub enum SegmentDetector {
     /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each chain cut at its point
     /// farthest from its start first; holes, which repeat their boundary, skipped), each
     /// piece's ends projected on the least-squares line of its pixels. The default: about 7x
-    /// LSD's speed on 640x480 frames (1.2 ms on ViSP's castle), as accurate on the synthetic
+    /// LSD's speed on 640x480 frames (1.45 ms on ViSP's castle), as accurate on the synthetic
     /// and ViSP tests (tests/lines.rs runs them with both), and the lines-square closed loop
     /// converges with it as with LSD.
     Contours {
