@@ -75,7 +75,7 @@ pub enum SegmentDetector {
     /// straight pieces by Douglas-Peucker (`cv::approxPolyDP`, each chain cut at its point
     /// farthest from its start first; holes, which repeat their boundary, skipped), each
     /// piece's ends projected on the least-squares line of its pixels. The default: about 7x
-    /// LSD's speed on 640x480 frames (1.45 ms on ViSP's castle), as accurate on the synthetic
+    /// LSD's speed on 640x480 frames (1.44 ms on ViSP's castle), as accurate on the synthetic
     /// and ViSP tests (tests/lines.rs runs them with both), and the lines-square closed loop
     /// converges with it as with LSD.
     Contours {
@@ -598,12 +598,12 @@ impl LineDetector {
                     }
                     let closed = child >= 0;
                     let halves = [0..far + 1, if closed { far..chain.len() } else { 0..0 }];
-                    for half in halves {
+                    for (second, half) in halves.into_iter().enumerate().map(|(h, r)| (h == 1, r)) {
                         self.half.clear();
                         for k in half {
                             self.half.push(chain.get(k).call("Vector::get")?);
                         }
-                        if closed && self.half.len() > 1 && far > 0 {
+                        if second && self.half.len() > 1 {
                             // close the loop: the second half ends where the first began
                             self.half.push(first);
                         }
