@@ -7,15 +7,18 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinesight_control::joint::JointReference;
 use kinesight_control::{
-    AdaptiveComputedTorque, CartesianGains, CartesianTarget, ConstraintFrame, DecentralizedPid,
-    ExplicitImpedance, ExternalHybrid, ForceGains, ForceLoop, ImpedanceForm, ImpedanceParameters,
+    AdaptiveComputedTorque, DecentralizedPid, ExplicitImpedance, ExternalHybrid, ImpedanceForm,
     ImplicitImpedance, OperationalSpaceController, ParallelHybrid, SlidingGains, SlidingMode,
-    Twisting, VelocityForceHybrid, WrenchReference,
+    Twisting, VelocityForceHybrid,
 };
 use kinesight_robot::dynamics::RegressorLayout;
 use kinesight_robot::{DynamicsOptions, description};
-use kinesight_spatial::{Pose, Rotation, Wrench};
+use kinesight_spatial::Pose;
 use nalgebra::Vector6;
+
+#[path = "../tests/common/laws.rs"]
+mod laws;
+use laws::LawSettings;
 
 fn states() -> Vec<([f64; 6], [f64; 6])> {
     (0..1000)
@@ -31,31 +34,16 @@ fn benches(c: &mut Criterion) {
     let robot = description::load("puma560").unwrap();
     let options = DynamicsOptions::default();
     let xs = states();
-    let target =
-        CartesianTarget::at_rest(robot.tool_pose(&[0.1, -0.6, 0.4, 0.2, 0.7, -0.3]).unwrap());
-    let gains = CartesianGains::critically_damped(20.0, 20.0).unwrap();
-    let imp = ImpedanceParameters::new(
-        Vector6::from_element(2.0),
-        Vector6::from_element(50.0),
-        Vector6::from_element(500.0),
-    )
-    .unwrap();
-    let wrench = Wrench::new(1.0, 2.0, -10.0, 0.0, 0.1, 0.0);
-    let frame = ConstraintFrame::surface(Rotation::identity());
-    let fg = ForceGains {
-        kp: Vector6::from_element(100.0),
-        kv: Vector6::from_element(20.0),
-        ki: Vector6::from_element(50.0),
-        stiffness: Vector6::from_element(1e4),
-    };
-    let clf = ForceLoop::new(
-        Vector6::from_element(1e-4),
-        Vector6::from_element(1e-3),
-        frame.force_axes(),
-        0.05,
-    )
-    .unwrap();
-    let force = WrenchReference::constant(Wrench::new(0.0, 0.0, -10.0, 0.0, 0.0, 0.0));
+    let LawSettings {
+        target,
+        gains,
+        impedance: imp,
+        wrench,
+        frame,
+        force_gains: fg,
+        force_loop: clf,
+        force,
+    } = LawSettings::new(robot.tool_pose(&[0.1, -0.6, 0.4, 0.2, 0.7, -0.3]).unwrap());
     let zero = [0.0; 6];
     let reference = JointReference { q: &zero, qd: &zero, qdd: &zero };
     let mut g = c.benchmark_group("control step, Puma 560");

@@ -2,16 +2,16 @@
 
 mod common;
 
+use common::laws::LawSettings;
 use kinesight_control::joint::JointReference;
 use kinesight_control::{
-    AdaptiveComputedTorque, CartesianGains, CartesianTarget, ConstraintFrame, DecentralizedPid,
-    ExplicitImpedance, ExternalHybrid, ForceGains, ForceLoop, ImpedanceForm, ImpedanceParameters,
+    AdaptiveComputedTorque, DecentralizedPid, ExplicitImpedance, ExternalHybrid, ImpedanceForm,
     ImplicitImpedance, OperationalSpaceController, ParallelHybrid, SlidingGains, SlidingMode,
-    Twisting, VelocityForceHybrid, WrenchReference,
+    Twisting, VelocityForceHybrid,
 };
 use kinesight_robot::dynamics::RegressorLayout;
 use kinesight_robot::{DynamicsOptions, description};
-use kinesight_spatial::{Pose, Rotation, Wrench};
+use kinesight_spatial::Pose;
 use kinesight_testkit::{CountingAllocator, allocations};
 use nalgebra::Vector6;
 
@@ -24,31 +24,16 @@ fn control_steps_do_not_allocate() {
     let options = DynamicsOptions::default();
     let q = [0.1, -0.6, 0.4, 0.2, 0.7, -0.3];
     let qd = [0.2, 0.1, -0.3, 0.4, 0.0, 0.2];
-    let target =
-        CartesianTarget::at_rest(Pose::translation(0.01, 0.0, 0.0) * robot.tool_pose(&q).unwrap());
-    let gains = CartesianGains::critically_damped(20.0, 20.0).unwrap();
-    let imp = ImpedanceParameters::new(
-        Vector6::from_element(2.0),
-        Vector6::from_element(50.0),
-        Vector6::from_element(500.0),
-    )
-    .unwrap();
-    let wrench = Wrench::new(1.0, 2.0, -10.0, 0.0, 0.1, 0.0);
-    let frame = ConstraintFrame::surface(Rotation::identity());
-    let force_gains = ForceGains {
-        kp: Vector6::from_element(100.0),
-        kv: Vector6::from_element(20.0),
-        ki: Vector6::from_element(50.0),
-        stiffness: Vector6::from_element(1e4),
-    };
-    let clf = ForceLoop::new(
-        Vector6::from_element(1e-4),
-        Vector6::from_element(1e-3),
-        frame.force_axes(),
-        0.05,
-    )
-    .unwrap();
-
+    let LawSettings {
+        target,
+        gains,
+        impedance: imp,
+        wrench,
+        frame,
+        force_gains,
+        force_loop: clf,
+        force,
+    } = LawSettings::new(Pose::translation(0.01, 0.0, 0.0) * robot.tool_pose(&q).unwrap());
     let mut osc = OperationalSpaceController::new(&robot, gains, options);
     let mut implicit = ImplicitImpedance::new(&robot, imp);
     let mut joint =
@@ -75,7 +60,6 @@ fn control_steps_do_not_allocate() {
     )
     .unwrap();
     let reference = JointReference { q: &[0.0; 6], qd: &[0.0; 6], qdd: &[0.0; 6] };
-    let force = WrenchReference::constant(Wrench::new(0.0, 0.0, -10.0, 0.0, 0.0, 0.0));
     let check = |name: &str, f: &mut dyn FnMut()| {
         f();
         let (n, _) = allocations(|| {

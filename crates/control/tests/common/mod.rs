@@ -2,6 +2,8 @@
 
 #![allow(dead_code)]
 
+pub mod laws;
+
 use kinesight_robot::{
     DynamicsData, DynamicsOptions, JointDrive, JointType, LinkInertia, MdhParameters, Robot,
 };
