@@ -19,6 +19,21 @@
 //! dynamics equality holds exactly) and the profile is scaled by the largest factor <= 1 that
 //! puts every constraint point within its bound, so no limit is exceeded on the grid (the
 //! interior-point solution may sit a few 1e-9 outside).
+//!
+//! # Screening (what makes it fast)
+//!
+//! Of the `2 x dof` two-sided rows per interval, one or two bind at the optimum, and on a
+//! velocity-limited stretch `b_k = xmax_k` is a constant. The reachability analysis of
+//! [`crate::topp_ra`] (tens of microseconds) gives a profile within a few 1e-3 of the optimum, so
+//! the first SOCP gets only the row sides within a normalised slack of 0.1 of their bound on
+//! that profile, and takes the points where it sits on its velocity bound as constants (their `b`,
+//! `c` and, between two of them, `d` leave the problem). On the Puma benchmark path that is 87
+//! of 2376 row sides and 130 of 295 variables. The result is certified for the full problem:
+//! - every left-out row holds (the optimum of a relaxation that is feasible is optimal);
+//! - every fixed point's velocity bound has a non-negative multiplier, computed from the KKT
+//!   stationarity in `b_k` with clarabel's row duals (so the restriction lost nothing).
+//!
+//! If either fails, the SOCP is solved again without fixed points, then under every row.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -27,6 +42,7 @@ use kinesight_robot::{DynamicsOptions, Robot};
 use crate::error::{Result, TrajectoryError, check_finite, check_positive};
 use crate::sample::{JointSample, JointTrajectory};
 use crate::spline::{CubicSpline, EndCondition};
+use crate::topp_ra::ReachabilityPlanner;
 
 /// A geometric path `q(s)`, `s` in [0, 1], with its first two derivatives.
 pub trait GeometricPath {
@@ -258,7 +274,8 @@ pub struct ToppSolution {
     pub times: Vec<f64>,
     /// The traversal time (s).
     pub duration: f64,
-    /// clarabel's iterations.
+    /// clarabel's iterations, summed over the solves of [`parameterize`] (one, unless the
+    /// screened problem was not certified).
     pub iterations: u32,
     /// The scale factor applied after the solve to sit exactly within the bounds (<= 1; 1 - a
     /// few 1e-9 typically).
@@ -390,71 +407,6 @@ pub(crate) fn check_problem(
     Ok(())
 }
 
-/// Drops the constraint rows that cannot bind: the rows of one (interval, grid point) pair are
-/// half-planes in the plane (a_k, b_p), whose intersection (with b_p in [0, b_max]) is a convex
-/// polygon; a row that touches none of its vertices is redundant. Exact: the feasible set does
-/// not change. Typically keeps a third of the 4 x dof rows per pair.
-fn prune_rows(rows: Vec<Row>, xmax: &[f64]) -> (Vec<Row>, Vec<bool>) {
-    const BIG: f64 = 1e9;
-    let mut kept = Vec::with_capacity(rows.len() / 2);
-    // whether the velocity bound b_p <= xmax_p touches some polygon of point p
-    let mut speed_binds = vec![false; xmax.len()];
-    let mut start = 0;
-    while start < rows.len() {
-        let (k, p) = (rows[start].interval, rows[start].point);
-        let mut end = start;
-        while end < rows.len() && rows[end].interval == k && rows[end].point == p {
-            end += 1;
-        }
-        // half-planes sign (coef_a a + coef_b b) <= 1 - sign offset, both signs
-        let mut poly: Vec<(f64, f64)> =
-            vec![(-BIG, 0.0), (BIG, 0.0), (BIG, xmax[p].min(BIG)), (-BIG, xmax[p].min(BIG))];
-        let half = |r: &Row, sign: f64| (sign * r.coef_a, sign * r.coef_b, 1.0 - sign * r.offset);
-        for r in &rows[start..end] {
-            for sign in [1.0, -1.0] {
-                let (ca, cb, g) = half(r, sign);
-                let mut out = Vec::with_capacity(poly.len() + 1);
-                for i in 0..poly.len() {
-                    let (a0, b0) = poly[i];
-                    let (a1, b1) = poly[(i + 1) % poly.len()];
-                    let f0 = ca * a0 + cb * b0 - g;
-                    let f1 = ca * a1 + cb * b1 - g;
-                    if f0 <= 0.0 {
-                        out.push((a0, b0));
-                    }
-                    if (f0 < 0.0) != (f1 < 0.0) && f0 != f1 {
-                        let t = f0 / (f0 - f1);
-                        out.push((a0 + t * (a1 - a0), b0 + t * (b1 - b0)));
-                    }
-                }
-                poly = out;
-            }
-        }
-        for r in rows[start..end].iter() {
-            let touches = [1.0, -1.0].iter().any(|&sign| {
-                let (ca, cb, g) = half(r, sign);
-                // Vertices clipped out of the +-BIG box carry absolute errors near BIG * eps
-                // (about 2e-7): a tolerance below that drops rows that bind (seen without
-                // binding velocity limits, the SOCP then rescaled its profile by up to 78%).
-                // Keeping a redundant row costs a little time, never the answer.
-                let scale = 1e-6 * (1.0 + g.abs());
-                poly.iter().any(|&(a, b)| {
-                    ca * a + cb * b - g > -scale * (1.0 + (ca * a).abs() + (cb * b).abs())
-                })
-            });
-            if touches || poly.is_empty() {
-                kept.push(*r);
-            }
-        }
-        let top = poly.iter().map(|v| v.1).fold(f64::NEG_INFINITY, f64::max);
-        if poly.is_empty() || top >= xmax[p] * (1.0 - 1e-9) {
-            speed_binds[p] = true;
-        }
-        start = end;
-    }
-    (kept, speed_binds)
-}
-
 /// The velocity bound on b at every grid point: `min_j v_j² / q_s,j²` (infinity where the path
 /// does not move a joint).
 fn speed_bounds(d: &PathDynamics, limits: &ToppLimits) -> Vec<f64> {
@@ -474,139 +426,333 @@ fn speed_bounds(d: &PathDynamics, limits: &ToppLimits) -> Vec<f64> {
         .collect()
 }
 
+/// The value `coef_a a_k + coef_b b_p + offset` of a row on a profile (`a` from `b`).
+fn row_value(d: &PathDynamics, r: &Row, b: &[f64]) -> f64 {
+    let k = r.interval;
+    let a = (b[k + 1] - b[k]) / (2.0 * (d.grid[k + 1] - d.grid[k]));
+    r.coef_a * a + r.coef_b * b[r.point] + r.offset
+}
+
+/// The constraints of one SOCP solve.
+#[derive(Default)]
+struct Screened {
+    /// Row sides `sign * value <= 1`.
+    sides: Vec<(Row, f64)>,
+    /// Inner grid points whose velocity bound `b_k <= xmax_k` is a constraint.
+    speed_points: Vec<usize>,
+    /// Inner grid points whose `b_k` is fixed at its velocity bound `xmax_k`: a restriction,
+    /// which the dual check of [`solve_socp`] certifies.
+    fixed: Vec<usize>,
+}
+
+/// The constraint sides whose normalised slack on the profile `b` is below `margin` (all of
+/// them for an infinite margin) and the velocity bounds within `margin` (relative) of `b`; with
+/// `fix`, the inner points where `b` sits on its velocity bound are fixed there instead.
+fn screen(
+    rows: &[Row],
+    xmax: &[f64],
+    d: &PathDynamics,
+    b: &[f64],
+    margin: f64,
+    fix: bool,
+) -> Screened {
+    let mut out = Screened::default();
+    for r in rows {
+        let v = row_value(d, r, b);
+        for sign in [1.0, -1.0] {
+            if 1.0 - sign * v < margin {
+                out.sides.push((*r, sign));
+            }
+        }
+    }
+    for k in (1..b.len() - 1).filter(|&k| xmax[k].is_finite()) {
+        if fix && b[k] >= (1.0 - 1e-9) * xmax[k] {
+            out.fixed.push(k);
+        } else if b[k] > (1.0 - margin) * xmax[k] {
+            out.speed_points.push(k);
+        }
+    }
+    out
+}
+
+/// The largest violation of any constraint by the profile `b` (normalised rows: how far
+/// `|value|` exceeds 1; velocity: how far `b / xmax` exceeds 1); 0 when feasible.
+fn worst_violation(rows: &[Row], xmax: &[f64], d: &PathDynamics, b: &[f64]) -> f64 {
+    let rows = rows.iter().map(|r| row_value(d, r, b).abs() - 1.0);
+    let speeds = b.iter().zip(xmax).map(|(b, x)| b / x - 1.0);
+    rows.chain(speeds).fold(0.0, f64::max)
+}
+
+/// Rows kept in the first solves: those within this normalised slack of their bound on the
+/// reachability profile. The optimum differs from that profile by a few 1e-3 relative at most,
+/// so the rows that bind at the optimum are among them, with a wide margin.
+const SCREEN_MARGIN: f64 = 0.1;
+
+/// How far a screened solution may exceed a left-out constraint before a fuller problem is
+/// solved instead (the interior-point solution itself sits up to a few 1e-9 outside the rows it
+/// was given; the final scaling absorbs those).
+const SCREEN_VIOLATION: f64 = 1e-7;
+
+/// How negative the multiplier of a fixed velocity bound may be, relative to the traversal
+/// time's derivative at that point, before the point is released (interior-point duals are
+/// accurate to about the solver tolerance).
+const DUAL_TOLERANCE: f64 = 1e-6;
+
+/// One SOCP solve.
+struct SocpSolution {
+    /// `b` at every grid point.
+    b: Vec<f64>,
+    /// clarabel's iterations.
+    iterations: u32,
+    /// The most negative multiplier of a fixed velocity bound, relative (0 if none).
+    dual_violation: f64,
+}
+
+/// Solves the SOCP of the module documentation under the constraints of `screened`, with the
+/// velocity-bound points of `screened.fixed` as constants, and checks that fixing them was
+/// optimal: `mu_k = -(dT/db_k + sum_r z_r dg_r/db_k) >= 0` at each, the multiplier the
+/// velocity bound would need for the KKT conditions of the full problem to hold (stationarity
+/// in `b_k`, with clarabel's row duals `z_r`).
+fn solve_socp(
+    d: &PathDynamics,
+    screened: &Screened,
+    xmax: &[f64],
+    options: &ToppOptions,
+) -> Result<SocpSolution> {
+    let points = d.grid.len();
+    let intervals = points - 1;
+    let ds = |k: usize| d.grid[k + 1] - d.grid[k];
+    // The known b: the ends and the fixed points. The rest are variables: b_k and c_k
+    // (c_k <= sqrt(b_k)) per free point, d_k per interval with a free end. Keeping the ends as
+    // variables would pin cone points to the cone boundary and stall the interior-point method.
+    // a_k is eliminated: a_k = (b_{k+1} - b_k) / (2 ds_k).
+    let mut known = vec![None; points];
+    known[0] = Some(options.start_speed.powi(2));
+    known[points - 1] = Some(options.end_speed.powi(2));
+    for &k in &screened.fixed {
+        known[k] = Some(xmax[k]);
+    }
+    let free: Vec<usize> = (0..points).filter(|&k| known[k].is_none()).collect();
+    let mut ib = vec![usize::MAX; points];
+    for (i, &k) in free.iter().enumerate() {
+        ib[k] = i;
+    }
+    let ic = |k: usize| free.len() + ib[k];
+    let mut id = vec![usize::MAX; intervals];
+    let mut nvars = 2 * free.len();
+    for k in 0..intervals {
+        if known[k].is_none() || known[k + 1].is_none() {
+            id[k] = nvars;
+            nvars += 1;
+        }
+    }
+    let mut m = Triplets::default();
+    // b <= xmax (b >= 0 follows from c_k² <= b_k)
+    for &k in &screened.speed_points {
+        m.row(&[(ib[k], 1.0)], xmax[k]);
+    }
+    let speed_rows = m.rows;
+    // sign (coef_a (b_{k+1} - b_k)/(2 ds) + coef_b b_p + offset) <= 1; the sides on known
+    // points only are left to the check of the result
+    let mut side_rows = Vec::with_capacity(screened.sides.len());
+    for (s, (r, sign)) in screened.sides.iter().enumerate() {
+        let k = r.interval;
+        let w = r.coef_a / (2.0 * ds(k));
+        let terms = [(k + 1, w), (k, -w), (r.point, r.coef_b)];
+        let mut entries = [(0, 0.0); 3];
+        let mut count = 0;
+        let mut rhs = 1.0 - sign * r.offset;
+        for &(p, coef) in &terms {
+            match known[p] {
+                Some(value) => rhs -= sign * coef * value,
+                None => {
+                    entries[count] = (ib[p], sign * coef);
+                    count += 1;
+                }
+            }
+        }
+        if count > 0 {
+            m.row(&entries[..count], rhs);
+            side_rows.push(s);
+        }
+    }
+    let nonneg_rows = m.rows;
+    // (b_k + 1, 2 c_k, b_k - 1) for c_k² <= b_k
+    for &k in &free {
+        m.row(&[(ib[k], -1.0)], 1.0);
+        m.row(&[(ic(k), -2.0)], 0.0);
+        m.row(&[(ib[k], -1.0)], -1.0);
+    }
+    // (e + d, 2, e - d), e = c_k + c_{k+1}, for d_k e >= 1
+    let mut time_cones = 0;
+    for k in (0..intervals).filter(|&k| id[k] != usize::MAX) {
+        let mut constant = 0.0;
+        let mut entries = [(0, 0.0); 3];
+        let mut count = 0;
+        for p in [k, k + 1] {
+            match known[p] {
+                Some(value) => constant += value.sqrt(),
+                None => {
+                    entries[count] = (ic(p), -1.0);
+                    count += 1;
+                }
+            }
+        }
+        entries[count] = (id[k], -1.0);
+        m.row(&entries[..count + 1], constant);
+        m.row(&[], 2.0);
+        entries[count] = (id[k], 1.0);
+        m.row(&entries[..count + 1], constant);
+        time_cones += 1;
+    }
+    let mut b: Vec<f64> = known.iter().map(|v| v.unwrap_or(0.0)).collect();
+    let mut iterations = 0;
+    let mut z = Vec::new();
+    if nvars > 0 {
+        let a = CscMatrix::new_from_triplets(m.rows, nvars, m.i, m.j, m.v);
+        let p = CscMatrix::zeros((nvars, nvars));
+        let mut q = vec![0.0; nvars];
+        for k in (0..intervals).filter(|&k| id[k] != usize::MAX) {
+            q[id[k]] = 2.0 * ds(k);
+        }
+        let mut cones = vec![SupportedConeT::NonnegativeConeT(nonneg_rows)];
+        cones.extend(std::iter::repeat_n(
+            SupportedConeT::SecondOrderConeT(3),
+            free.len() + time_cones,
+        ));
+        let settings = DefaultSettings {
+            verbose: options.verbose,
+            tol_gap_abs: options.tolerance,
+            tol_gap_rel: options.tolerance,
+            tol_feas: options.tolerance,
+            max_iter: options.max_iterations,
+            // The rows are normalised by their bounds and b is of order 1: the residuals meet
+            // the tolerance without refinement, which took 40% of the solve, nor equilibration,
+            // which took 10% and one more iteration (measured on the Puma benchmark path).
+            iterative_refinement_enable: false,
+            equilibrate_enable: false,
+            // No row has an infinite bound: nothing to presolve.
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &m.rhs, &cones, settings)
+            .map_err(|e| TrajectoryError::Solver(format!("clarabel set-up: {e:?}")))?;
+        solver.solve();
+        if options.verbose
+            && let Some(t) = &solver.timers
+        {
+            t.print();
+        }
+        let sol = &solver.solution;
+        if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            return Err(match sol.status {
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    TrajectoryError::Infeasible(
+                        "no parameterisation satisfies the limits (primal infeasible)".into(),
+                    )
+                }
+                s => TrajectoryError::Solver(format!("clarabel status {s:?}")),
+            });
+        }
+        for &k in &free {
+            b[k] = sol.x[ib[k]].max(0.0);
+        }
+        iterations = sol.iterations;
+        z = sol.z[speed_rows..nonneg_rows].to_vec();
+    }
+    let mut dual_violation: f64 = 0.0;
+    if !screened.fixed.is_empty() {
+        // dT/db_k for T = sum 2 ds_k / (sqrt b_k + sqrt b_{k+1}), then + sum_r z_r dg_r/db_k
+        let mut time_gradient = vec![0.0; points];
+        for k in 0..intervals {
+            let (u, v) = (b[k].sqrt(), b[k + 1].sqrt());
+            let f = -ds(k) / ((u + v) * (u + v));
+            if u > 0.0 {
+                time_gradient[k] += f / u;
+            }
+            if v > 0.0 {
+                time_gradient[k + 1] += f / v;
+            }
+        }
+        let mut gradient = time_gradient.clone();
+        for (&s, &zr) in side_rows.iter().zip(&z) {
+            let (r, sign) = &screened.sides[s];
+            let w = r.coef_a / (2.0 * ds(r.interval));
+            gradient[r.interval + 1] += zr * sign * w;
+            gradient[r.interval] -= zr * sign * w;
+            gradient[r.point] += zr * sign * r.coef_b;
+        }
+        for &k in &screened.fixed {
+            // mu_k = -gradient[k] must be >= 0
+            dual_violation = dual_violation.max(gradient[k] / time_gradient[k].abs());
+        }
+    }
+    Ok(SocpSolution { b, iterations, dual_violation })
+}
+
 /// Solves the time-optimal parameterisation SOCP (see the module documentation).
 ///
+/// The reachability analysis of [`crate::topp_ra`] runs first (microseconds): it checks the
+/// problem, names the grid index of an infeasibility, and its near-optimal profile says which
+/// constraints can bind. The SOCP is solved under those (about a tenth of all), with the points
+/// where that profile sits on its velocity bound fixed there. The result is then certified
+/// against the full problem: every constraint it left out holds, and every fixed velocity bound
+/// has the multiplier sign the KKT conditions need. If not, the SOCP is solved again without
+/// fixed points, and then under all constraints. Either way the result is the optimum of the
+/// full problem.
+///
 /// Errors: bad limits ([`TrajectoryError::InvalidLimit`]); a gravity torque above its bound at
-/// some grid point, or start/end speeds above the velocity bound ([`TrajectoryError::Infeasible`]);
+/// some grid point, start/end speeds above the velocity bound or no feasible parameterisation
+/// ([`TrajectoryError::Infeasible`]); a stage no limit bounds ([`TrajectoryError::InvalidInput`]);
 /// a solver status other than solved ([`TrajectoryError::Solver`]).
 pub fn parameterize(
     d: &PathDynamics,
     limits: &ToppLimits,
     options: &ToppOptions,
 ) -> Result<ToppSolution> {
-    check_problem(d, limits, options)?;
+    if d.grid.len() < 3 {
+        return Err(TrajectoryError::InvalidInput("the grid needs at least 3 points".into()));
+    }
+    let reference = ReachabilityPlanner::new().solve(d, limits, options)?;
+    parameterize_near(d, limits, options, &reference.speed_squared)
+}
+
+/// [`parameterize`] with the constraints screened on the profile `reference` (`b` per grid
+/// point), whatever its quality: a poor one only costs the fuller solves.
+fn parameterize_near(
+    d: &PathDynamics,
+    limits: &ToppLimits,
+    options: &ToppOptions,
+    reference: &[f64],
+) -> Result<ToppSolution> {
     let points = d.grid.len();
     let intervals = points - 1;
     let xmax = speed_bounds(d, limits);
     let (b_start, b_end) = (options.start_speed.powi(2), options.end_speed.powi(2));
-    if points < 3 {
-        return Err(TrajectoryError::InvalidInput("the grid needs at least 3 points".into()));
-    }
-    if b_start > xmax[0] || b_end > xmax[points - 1] {
-        return Err(TrajectoryError::Infeasible(
-            "the start or end path speed exceeds the velocity bounds".into(),
-        ));
-    }
     let rows = constraint_rows(d, limits, options.discretization);
-    let (active, speed_binds) = prune_rows(rows.clone(), &xmax);
-    // Variables: b_1..b_{N-1}, c_1..c_{N-1} (c_k <= sqrt(b_k)), d_0..d_{N-1}; b_0, b_N and
-    // c_0 = sqrt(b_0), c_N = sqrt(b_N) are constants (keeping them as variables would pin cone
-    // points to the cone boundary and stall the interior-point method). a_k is eliminated:
-    // a_k = (b_{k+1} - b_k) / (2 ds_k).
-    let inner = points - 2;
-    let nvars = 2 * inner + intervals;
-    let ib = |k: usize| k - 1; // k in 1..N
-    let ic = |k: usize| inner + k - 1;
-    let id = |k: usize| 2 * inner + k;
-    let b_const = |k: usize| {
-        if k == 0 {
-            Some(b_start)
-        } else if k == points - 1 {
-            Some(b_end)
-        } else {
-            None
+    let mut iterations = 0;
+    let mut found = None;
+    for (margin, fix) in [(SCREEN_MARGIN, true), (SCREEN_MARGIN, false), (f64::INFINITY, false)] {
+        let screened = screen(&rows, &xmax, d, reference, margin, fix);
+        let full = margin.is_infinite();
+        if fix && screened.fixed.is_empty() {
+            continue; // the same problem as the next attempt
         }
-    };
-    let mut m = Triplets::default();
-    // b <= xmax at the inner points where it can bind (b >= 0 follows from c_k² <= b_k)
-    for k in 1..points - 1 {
-        if xmax[k].is_finite() && speed_binds[k] {
-            m.row(&[(ib(k), 1.0)], xmax[k]);
-        }
-    }
-    // coef_a (b_{k+1} - b_k)/(2 ds) + coef_b b_p + offset in [-1, 1]
-    for r in &active {
-        let k = r.interval;
-        let w = r.coef_a / (2.0 * (d.grid[k + 1] - d.grid[k]));
-        let terms = [(k + 1, w), (k, -w), (r.point, r.coef_b)];
-        for sign in [1.0, -1.0] {
-            let mut entries = [(0, 0.0); 3];
-            let mut count = 0;
-            let mut rhs = 1.0 - sign * r.offset;
-            for &(p, coef) in &terms {
-                match b_const(p) {
-                    Some(value) => rhs -= sign * coef * value,
-                    None => {
-                        entries[count] = (ib(p), sign * coef);
-                        count += 1;
-                    }
+        match solve_socp(d, &screened, &xmax, options) {
+            Ok(s) => {
+                iterations += s.iterations;
+                let certified = s.dual_violation <= DUAL_TOLERANCE
+                    && worst_violation(&rows, &xmax, d, &s.b) <= SCREEN_VIOLATION;
+                if full || certified {
+                    found = Some(s.b);
+                    break;
                 }
             }
-            m.row(&entries[..count], rhs);
+            Err(e) if full => return Err(e),
+            Err(_) => {}
         }
     }
-    let nonneg_rows = m.rows;
-    // (b_k + 1, 2 c_k, b_k - 1) for c_k² <= b_k
-    for k in 1..points - 1 {
-        m.row(&[(ib(k), -1.0)], 1.0);
-        m.row(&[(ic(k), -2.0)], 0.0);
-        m.row(&[(ib(k), -1.0)], -1.0);
-    }
-    // (e + d, 2, e - d), e = c_k + c_{k+1}, for d_k e >= 1
-    for k in 0..intervals {
-        let mut constant = 0.0;
-        let mut entries = Vec::with_capacity(3);
-        for p in [k, k + 1] {
-            match b_const(p) {
-                Some(value) => constant += value.sqrt(),
-                None => entries.push((ic(p), -1.0)),
-            }
-        }
-        let mut first = entries.clone();
-        first.push((id(k), -1.0));
-        m.row(&first, constant);
-        m.row(&[], 2.0);
-        let mut last = entries;
-        last.push((id(k), 1.0));
-        m.row(&last, constant);
-    }
-    let a = CscMatrix::new_from_triplets(m.rows, nvars, m.i, m.j, m.v);
-    let p = CscMatrix::zeros((nvars, nvars));
-    let mut q = vec![0.0; nvars];
-    for k in 0..intervals {
-        q[id(k)] = 2.0 * (d.grid[k + 1] - d.grid[k]);
-    }
-    let mut cones = vec![SupportedConeT::NonnegativeConeT(nonneg_rows)];
-    cones.extend(std::iter::repeat_n(SupportedConeT::SecondOrderConeT(3), inner + intervals));
-    let settings = DefaultSettings {
-        verbose: options.verbose,
-        tol_gap_abs: options.tolerance,
-        tol_gap_rel: options.tolerance,
-        tol_feas: options.tolerance,
-        max_iter: options.max_iterations,
-        ..DefaultSettings::default()
-    };
-    let mut solver = DefaultSolver::new(&p, &q, &a, &m.rhs, &cones, settings)
-        .map_err(|e| TrajectoryError::Solver(format!("clarabel set-up: {e:?}")))?;
-    solver.solve();
-    if options.verbose
-        && let Some(t) = &solver.timers
-    {
-        t.print();
-    }
-    let sol = &solver.solution;
-    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(match sol.status {
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                TrajectoryError::Infeasible(
-                    "no parameterisation satisfies the limits (primal infeasible)".into(),
-                )
-            }
-            s => TrajectoryError::Solver(format!("clarabel status {s:?}")),
-        });
-    }
-    let mut b: Vec<f64> =
-        (0..points).map(|k| b_const(k).unwrap_or_else(|| sol.x[ib(k)].max(0.0))).collect();
+    let Some(mut b) = found else { unreachable!("the last attempt returns or breaks") };
     // the largest scale within every bound
     let accel_of = |b: &[f64]| -> Vec<f64> {
         (0..intervals).map(|k| (b[k + 1] - b[k]) / (2.0 * (d.grid[k + 1] - d.grid[k]))).collect()
@@ -651,11 +797,10 @@ pub fn parameterize(
         times,
         speed_squared: b,
         acceleration: acc,
-        iterations: sol.iterations,
+        iterations,
         feasibility_scale: scale,
     })
 }
-
 impl ToppSolution {
     /// How close each constraint comes to its bound on every interval (1 = active), at the
     /// constraint points of `scheme`.
@@ -732,5 +877,161 @@ impl JointTrajectory for ParameterizedTrajectory<'_> {
         for j in 0..n {
             out.set(j, [q[j], qs[j] * sd, qss[j] * sd * sd + qs[j] * sdd, 0.0]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kinesight_robot::description;
+
+    /// The benchmark problem: the Puma path of `benches/trajectory.rs`, the torque and
+    /// (scaled) velocity limits of Table 4.5, 100 points.
+    fn puma(velocity_scale: f64) -> (PathDynamics, ToppLimits) {
+        let robot = description::load("puma560").unwrap();
+        let path = SplinePath::through(&[
+            vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
+            vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
+            vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
+            vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
+        ])
+        .unwrap();
+        let limits = ToppLimits {
+            max_torque: vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3],
+            max_velocity: Some(
+                [6.5, 6.5, 6.5, 4.5, 4.5, 4.5].iter().map(|v| v * velocity_scale).collect(),
+            ),
+            max_acceleration: None,
+        };
+        (PathDynamics::compute(&robot, &path, 100).unwrap(), limits)
+    }
+
+    fn duration(d: &PathDynamics, b: &[f64]) -> f64 {
+        (0..b.len() - 1)
+            .map(|k| 2.0 * (d.grid[k + 1] - d.grid[k]) / (b[k].sqrt() + b[k + 1].sqrt()))
+            .sum()
+    }
+
+    /// The SOCP under every row and velocity bound, nothing fixed: the reference optimum.
+    fn full(d: &PathDynamics, limits: &ToppLimits, options: &ToppOptions) -> Vec<f64> {
+        let xmax = speed_bounds(d, limits);
+        let rows = constraint_rows(d, limits, options.discretization);
+        let all = screen(&rows, &xmax, d, &vec![0.0; d.len()], f64::INFINITY, false);
+        solve_socp(d, &all, &xmax, options).unwrap().b
+    }
+
+    #[test]
+    fn the_screened_solve_is_certified_on_the_benchmark_path() {
+        for scale in [1.0, 1.5] {
+            for scheme in [Discretization::Interpolation, Discretization::Collocation] {
+                let (d, limits) = puma(scale);
+                let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
+                let reference = ReachabilityPlanner::new().solve(&d, &limits, &options).unwrap();
+                let xmax = speed_bounds(&d, &limits);
+                let rows = constraint_rows(&d, &limits, scheme);
+                let screened =
+                    screen(&rows, &xmax, &d, &reference.speed_squared, SCREEN_MARGIN, true);
+                let s = solve_socp(&d, &screened, &xmax, &options).unwrap();
+                let label = format!("velocity x{scale}, {scheme:?}");
+                assert!(s.dual_violation <= DUAL_TOLERANCE, "{label}: {}", s.dual_violation);
+                let violation = worst_violation(&rows, &xmax, &d, &s.b);
+                assert!(violation <= SCREEN_VIOLATION, "{label}: {violation}");
+                let (t, t_full) = (duration(&d, &s.b), duration(&d, &full(&d, &limits, &options)));
+                assert!((t / t_full - 1.0).abs() < 1e-8, "{label}: {t} vs {t_full}");
+                println!(
+                    "{label}: {} of {} row sides, {} fixed points; T = {t:.9} s (full {t_full:.9})",
+                    screened.sides.len(),
+                    2 * rows.len(),
+                    screened.fixed.len()
+                );
+                if scale == 1.0 {
+                    assert!(screened.fixed.len() > 40, "{label}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn any_reference_profile_gives_the_full_optimum() {
+        let (d, limits) = puma(1.0);
+        let options = ToppOptions::default();
+        let t_full = duration(&d, &full(&d, &limits, &options));
+        let ra = ReachabilityPlanner::new().solve(&d, &limits, &options).unwrap().speed_squared;
+        let xmax = speed_bounds(&d, &limits);
+        let references: [(&str, Vec<f64>); 3] = [
+            // no row near its bound, no fixed point: the relaxation is unbounded
+            ("zero", vec![0.0; d.len()]),
+            // every point fixed at its velocity bound: infeasible
+            ("velocity bounds", xmax.clone()),
+            // rows screened at the wrong speeds
+            ("half", ra.iter().map(|b| 0.5 * b).collect()),
+        ];
+        for (label, reference) in references {
+            let sol = parameterize_near(&d, &limits, &options, &reference).unwrap();
+            assert!((sol.duration / t_full - 1.0).abs() < 1e-8, "{label}: {}", sol.duration);
+            assert!(sol.feasibility_scale > 1.0 - 1e-6, "{label}");
+        }
+    }
+
+    #[test]
+    fn the_certificate_is_never_wrong_and_the_dual_check_can_fire() {
+        use rand::{Rng, SeedableRng};
+        let robot = description::load("puma560").unwrap();
+        // the random problems of tests/topp_ra.rs (same seed and draws)
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2018);
+        let (mut certified, mut rejected) = (0, 0);
+        for case in 0..20 {
+            let waypoints: Vec<Vec<f64>> = (0..rng.random_range(2..6))
+                .map(|_| (0..6).map(|_| rng.random_range(-1.5..1.5)).collect())
+                .collect();
+            let path = SplinePath::through(&waypoints).unwrap();
+            let points = rng.random_range(30..160);
+            let d = PathDynamics::compute(&robot, &path, points).unwrap();
+            let torque_scale = rng.random_range(0.8..1.5);
+            let limits = ToppLimits {
+                max_torque: [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]
+                    .iter()
+                    .map(|t| t * torque_scale)
+                    .collect(),
+                max_velocity: rng.random_bool(0.7).then(|| {
+                    [6.5, 6.5, 6.5, 4.5, 4.5, 4.5]
+                        .iter()
+                        .map(|v| v * rng.random_range(0.2..1.2))
+                        .collect()
+                }),
+                max_acceleration: rng
+                    .random_bool(0.3)
+                    .then(|| (0..6).map(|_| rng.random_range(5.0..40.0)).collect()),
+            };
+            let discretization = if rng.random_bool(0.5) {
+                Discretization::Interpolation
+            } else {
+                Discretization::Collocation
+            };
+            let options = ToppOptions { discretization, ..ToppOptions::default() };
+            let reference = ReachabilityPlanner::new().solve(&d, &limits, &options).unwrap();
+            let xmax = speed_bounds(&d, &limits);
+            let rows = constraint_rows(&d, &limits, discretization);
+            let t_full = duration(&d, &full(&d, &limits, &options));
+            for fix in [true, false] {
+                let screened =
+                    screen(&rows, &xmax, &d, &reference.speed_squared, SCREEN_MARGIN, fix);
+                let Ok(s) = solve_socp(&d, &screened, &xmax, &options) else { continue };
+                let t = duration(&d, &s.b);
+                let feasible = worst_violation(&rows, &xmax, &d, &s.b) <= SCREEN_VIOLATION;
+                let label = format!("case {case}, fix {fix}: T = {t:.9} s, full {t_full:.9} s");
+                if feasible && s.dual_violation <= DUAL_TOLERANCE {
+                    assert!((t / t_full - 1.0).abs() < 1e-8, "{label}");
+                    certified += 1;
+                } else if feasible {
+                    // a feasible restriction the check rejects: here it is slower
+                    println!("{label}: rejected (dual {:.2e})", s.dual_violation);
+                    assert!(t > t_full * (1.0 + 1e-6), "{label}");
+                    rejected += 1;
+                }
+            }
+        }
+        println!("{certified} certified solves, {rejected} rejected by the dual check");
+        assert!(certified >= 30 && rejected >= 1, "{certified} {rejected}");
     }
 }
