@@ -605,6 +605,10 @@ fn solve_socp(
         m.row(&entries[..count + 1], constant);
         time_cones += 1;
     }
+    // The objective in units of the mean grid step: coefficients of order 1 instead of 2 / N,
+    // which took 21 iterations instead of 17 on the torque-limited Puma path (the duals scale
+    // with it, and are scaled back for the check below).
+    let objective_scale = intervals as f64 / (d.grid[points - 1] - d.grid[0]);
     let mut b: Vec<f64> = known.iter().map(|v| v.unwrap_or(0.0)).collect();
     let mut iterations = 0;
     let mut z = Vec::new();
@@ -613,7 +617,7 @@ fn solve_socp(
         let p = CscMatrix::zeros((nvars, nvars));
         let mut q = vec![0.0; nvars];
         for k in (0..intervals).filter(|&k| id[k] != usize::MAX) {
-            q[id[k]] = 2.0 * ds(k);
+            q[id[k]] = 2.0 * ds(k) * objective_scale;
         }
         let mut cones = vec![SupportedConeT::NonnegativeConeT(nonneg_rows)];
         cones.extend(std::iter::repeat_n(
@@ -658,7 +662,7 @@ fn solve_socp(
             b[k] = sol.x[ib[k]].max(0.0);
         }
         iterations = sol.iterations;
-        z = sol.z[speed_rows..nonneg_rows].to_vec();
+        z = sol.z[speed_rows..nonneg_rows].iter().map(|z| z / objective_scale).collect();
     }
     let mut dual_violation: f64 = 0.0;
     if !screened.fixed.is_empty() {
