@@ -146,7 +146,7 @@ fn compare(
             switches += 1;
         }
     }
-    // the SOCP's row pruning keeps every binding row: its profile needs no rescaling
+    // the SOCP keeps every binding row (screened, then certified): its profile needs no rescaling
     assert!(
         socp.feasibility_scale > 1.0 - 1e-6,
         "{label}: the SOCP profile was rescaled by {:.3e}",
