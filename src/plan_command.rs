@@ -1,10 +1,13 @@
-//! `kinesight plan`: a joint-space point-to-point trajectory for a robot, printed as its duration
-//! and samples (text or JSON), and with `--rrd`/`--spawn`/`--connect` streamed to rerun (the
-//! robot's links at every sample, the tool's path, joint positions, velocities and
-//! accelerations).
+//! `kinesight plan`: a joint-space trajectory for a robot, point to point or time-optimal along
+//! a path through via points, printed as its duration and samples (text or JSON), and with
+//! `--rrd`/`--spawn`/`--connect` streamed to rerun (the robot's links at every sample, the
+//! tool's path, joint positions, velocities and accelerations).
 //!
 //! ```text
 //! kinesight plan --robot rx90 --goal 0.5,-0.3,1.0,0,0.8,0 --profile jerk-limited --rate 100
+//! kinesight plan --robot puma560 --goal 2.2,0.1,-0.9,0.4,-0.6,2 --via 0.9,-0.2,0.2,0.6,0.9,0.7 \
+//!     --profile time-optimal --max-torque 97.6,186.4,89.4,24.2,20.1,21.3 --max-velocity 6.5 \
+//!     --max-acceleration 50
 //! ```
 
 use anyhow::{Context, bail};
@@ -12,7 +15,12 @@ use kinesight_robot::{Robot, description};
 use kinesight_trajectory::otg::{self, DofLimits, DofState, OtgInput};
 use kinesight_trajectory::ptp::{KinematicLimits, PointToPoint};
 use kinesight_trajectory::sample::sample_uniform;
+use kinesight_trajectory::topp::{
+    Discretization, ParameterizedTrajectory, PathDynamics, SplinePath, ToppLimits, ToppOptions,
+    ToppSolution,
+};
 use kinesight_trajectory::{JointSample, JointTrajectory};
+use kinesight_trajectory::{topp, topp_ra};
 use serde_json::json;
 
 /// The motion law of `kinesight plan`.
@@ -28,6 +36,20 @@ pub enum PlanProfile {
     JerkLimited,
     /// Double-S (trapezoidal acceleration, Fig. 4.5b): homothetic, jerk-limited.
     DoubleS,
+    /// Time-optimal along natural cubic splines through the start, the `--via` points and the
+    /// goal, under the torque (`--max-torque`), velocity and acceleration limits (section 4.4's
+    /// problem on a grid of `--points`).
+    TimeOptimal,
+}
+
+/// The solver of `--profile time-optimal`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ToppSolver {
+    /// The second-order cone program (clarabel): the optimum of the discretised problem.
+    Socp,
+    /// Reachability analysis (TOPP-RA): ten times faster, at most a few 1e-3 slower where a
+    /// limit's bound decreases with the speed (see `uncertified_steps`).
+    Reachability,
 }
 
 /// Arguments of `kinesight plan`.
@@ -36,12 +58,14 @@ pub struct PlanArgs {
     /// The robot: a shipped name (rx90, puma560, panda, ...) or a .toml / .urdf file.
     #[arg(long)]
     pub robot: String,
-    /// The goal configuration, comma-separated joint values (rad or m).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, required = true)]
+    /// The goal configuration, comma-separated joint values (rad or m; "pi/2" and "90deg" are
+    /// accepted).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true,
+          value_parser = joint_value)]
     pub goal: Vec<f64>,
     /// The start configuration (default: 0 for each joint, or the middle of its limits when 0 is
     /// outside them).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = joint_value)]
     pub start: Option<Vec<f64>>,
     /// The motion law.
     #[arg(long, value_enum, default_value_t = PlanProfile::Smoothed)]
@@ -59,6 +83,20 @@ pub struct PlanArgs {
     /// double-s; default 10 for them).
     #[arg(long, value_delimiter = ',')]
     pub max_jerk: Option<Vec<f64>>,
+    /// A via point of `--profile time-optimal` (comma-separated joint values, like --goal);
+    /// repeat the flag for more, in order.
+    #[arg(long, allow_hyphen_values = true)]
+    pub via: Vec<String>,
+    /// Torque (or force) limits of `--profile time-optimal` (N m or N): one value for every
+    /// joint, or one per joint.
+    #[arg(long, value_delimiter = ',')]
+    pub max_torque: Option<Vec<f64>>,
+    /// Grid points of `--profile time-optimal`.
+    #[arg(long, default_value_t = 100)]
+    pub points: usize,
+    /// The solver of `--profile time-optimal`.
+    #[arg(long, value_enum, default_value_t = ToppSolver::Socp)]
+    pub topp_solver: ToppSolver,
     /// Stream the samples to rerun (`--rrd PATH`, `--spawn`, `--connect [URL]`; none by
     /// default).
     #[command(flatten)]
@@ -66,6 +104,11 @@ pub struct PlanArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// One joint value: a number, "pi/2" or "90deg" (the robot description's syntax).
+fn joint_value(text: &str) -> Result<f64, String> {
+    description::parse_number(text.trim()).ok_or_else(|| format!("`{text}` is not a number"))
 }
 
 /// One value per joint from a list of one or `dof` values.
@@ -133,6 +176,13 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         None => matches!(args.profile, PlanProfile::JerkLimited | PlanProfile::DoubleS)
             .then(|| vec![10.0; n]),
     };
+    let time_optimal = args.profile == PlanProfile::TimeOptimal;
+    if !time_optimal && (!args.via.is_empty() || args.max_torque.is_some()) {
+        bail!("--via and --max-torque belong to --profile time-optimal");
+    }
+    // the path outlives the trajectory that borrows it
+    let path = if time_optimal { Some(path_through(&robot, &start, &args)?) } else { None };
+    let mut topp_report = None;
     let mut limits = KinematicLimits::new(velocity.clone(), acceleration.clone());
     if let Some(j) = &jerk {
         limits = limits.with_jerk(j.clone());
@@ -158,6 +208,20 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             }
             Box::new(otg::plan(&input)?)
         }
+        PlanProfile::TimeOptimal => {
+            let path = path.as_ref().expect("built above for time-optimal");
+            let torque = args.max_torque.as_deref().context(
+                "--profile time-optimal needs --max-torque (one value or one per joint)",
+            )?;
+            let limits = ToppLimits {
+                max_torque: per_joint("max-torque", torque, n)?,
+                max_velocity: Some(velocity.clone()),
+                max_acceleration: Some(acceleration.clone()),
+            };
+            let (solution, report) = time_optimal_solution(&robot, path, &limits, &args)?;
+            topp_report = Some(report);
+            Box::new(ParameterizedTrajectory { path, solution })
+        }
     };
     let samples = sample_uniform(trajectory.as_ref(), args.rate)?;
     if let Some(options) = args.rerun.options_if_asked() {
@@ -179,6 +243,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             "goal": args.goal,
             "duration": trajectory.duration(),
             "rate": args.rate,
+            "time_optimal": topp_report,
             "samples": rows,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -190,6 +255,18 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             samples.len(),
             args.rate
         );
+        if let Some(r) = &topp_report {
+            println!(
+                "time-optimal: {} on {} grid points ({} iterations); largest use of the \
+                 torque / velocity / acceleration limits {:.6} / {:.6} / {:.6}",
+                r["solver"].as_str().unwrap_or("?"),
+                r["points"],
+                r["iterations"],
+                r["torque_usage"].as_f64().unwrap_or(f64::NAN),
+                r["velocity_usage"].as_f64().unwrap_or(f64::NAN),
+                r["acceleration_usage"].as_f64().unwrap_or(f64::NAN),
+            );
+        }
         let header: Vec<String> = (1..=n).map(|j| format!("q{j}")).collect();
         println!("{:>10}  {}", "t", header.iter().map(|h| format!("{h:>10}")).collect::<String>());
         for (t, s) in &samples {
@@ -198,6 +275,76 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The path of `--profile time-optimal`: natural cubic splines through the start, the via
+/// points and the goal, checked against the joint limits on a fine grid.
+fn path_through(robot: &Robot, start: &[f64], args: &PlanArgs) -> anyhow::Result<SplinePath> {
+    let mut waypoints = vec![start.to_vec()];
+    for (i, text) in args.via.iter().enumerate() {
+        let q = text
+            .split(',')
+            .map(joint_value)
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| anyhow::anyhow!("--via {} (`{text}`): {e}", i + 1))?;
+        check_configuration(robot, &format!("via {}", i + 1), &q)?;
+        waypoints.push(q);
+    }
+    waypoints.push(args.goal.clone());
+    let path = SplinePath::through(&waypoints)?;
+    let n = robot.dof();
+    let (mut q, mut qs, mut qss) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for k in 0..=1000 {
+        let s = k as f64 / 1000.0;
+        kinesight_trajectory::topp::GeometricPath::eval(&path, s, &mut q, &mut qs, &mut qss);
+        for (j, joint) in robot.joints().iter().enumerate() {
+            if let Some(l) = joint.limits
+                && !l.contains(q[j])
+            {
+                bail!(
+                    "the spline through the via points takes joint {} to {:.4}, outside its \
+                     limits [{}, {}], at s = {s:.3}: move or add via points",
+                    j + 1,
+                    q[j],
+                    l.lower,
+                    l.upper
+                );
+            }
+        }
+    }
+    Ok(path)
+}
+
+/// Solves `--profile time-optimal` and reports the solver, its effort and how much of each
+/// limit the profile uses (1 = active somewhere).
+fn time_optimal_solution(
+    robot: &Robot,
+    path: &SplinePath,
+    limits: &ToppLimits,
+    args: &PlanArgs,
+) -> anyhow::Result<(ToppSolution, serde_json::Value)> {
+    if args.points < 3 {
+        bail!("--points must be at least 3, got {}", args.points);
+    }
+    let d = PathDynamics::compute(robot, path, args.points)?;
+    let options = ToppOptions::default();
+    let solution = match args.topp_solver {
+        ToppSolver::Socp => topp::parameterize(&d, limits, &options)?,
+        ToppSolver::Reachability => topp_ra::parameterize(&d, limits, &options)?,
+    };
+    let usage = solution.usage(&d, limits, Discretization::default());
+    let largest = |f: fn(&topp::IntervalUsage) -> f64| usage.iter().map(f).fold(0.0, f64::max);
+    let solver = clap::ValueEnum::to_possible_value(&args.topp_solver)
+        .map_or_else(|| format!("{:?}", args.topp_solver), |v| v.get_name().to_string());
+    let report = json!({
+        "solver": solver,
+        "points": args.points,
+        "iterations": solution.iterations,
+        "torque_usage": largest(|u| u.torque),
+        "velocity_usage": largest(|u| u.velocity),
+        "acceleration_usage": largest(|u| u.acceleration),
+    });
+    Ok((solution, report))
 }
 
 /// Streams the samples: `frame` = sample number, `sim_time` = its time.

@@ -142,6 +142,78 @@ fn plan_gives_the_book_trapezoid_duration() {
     assert!((v["duration"].as_f64().unwrap() - 2.233333).abs() < 1e-6, "{v}");
 }
 
+/// `kinesight plan --profile time-optimal` on the Puma benchmark path of the trajectory crate
+/// (Table 4.5 torque and velocity limits; the acceleration bound never binds): both solvers give
+/// toppra 0.6.10's traversal time on the same grid (0.718038434 s, which lowers every grid speed
+/// by 1e-8), the profile starts and ends on the waypoints at rest, and it uses its torque and
+/// velocity limits fully.
+#[test]
+fn plan_time_optimal_gives_toppra_s_time_with_both_solvers() {
+    let base = [
+        "plan",
+        "--robot",
+        "puma560",
+        "--start",
+        "0,-0.6,0.4,0,0.5,0",
+        "--via",
+        "0.9,-0.2,0.2,0.6,0.9,0.7",
+        "--via",
+        "1.6,0.3,-0.5,1.1,0.2,1.4",
+        "--goal",
+        "2.2,0.1,-0.9,0.4,-0.6,2.0",
+        "--profile",
+        "time-optimal",
+        "--max-torque",
+        "97.6,186.4,89.4,24.2,20.1,21.3",
+        "--max-velocity",
+        "6.5,6.5,6.5,4.5,4.5,4.5",
+        "--max-acceleration",
+        "1e6",
+        "--json",
+    ];
+    for solver in ["socp", "reachability"] {
+        let v = json(&[&base[..], &["--topp-solver", solver]].concat());
+        let t = v["duration"].as_f64().unwrap();
+        assert!((t / 0.718038434 - 1.0).abs() < 1e-7, "{solver}: T = {t}");
+        let report = &v["time_optimal"];
+        assert_eq!(report["solver"], solver);
+        for limit in ["torque_usage", "velocity_usage"] {
+            let used = report[limit].as_f64().unwrap();
+            assert!(used > 1.0 - 1e-6 && used < 1.0 + 1e-6, "{solver}: {limit} = {used}");
+        }
+        assert!(report["acceleration_usage"].as_f64().unwrap() < 1e-3, "{report}");
+        let samples = v["samples"].as_array().unwrap();
+        let (first, last) = (&samples[0], &samples[samples.len() - 1]);
+        assert_eq!(last["t"].as_f64(), Some(t));
+        for (a, b) in numbers(&first["q"]).iter().zip([0.0, -0.6, 0.4, 0.0, 0.5, 0.0]) {
+            assert!((a - b).abs() < 1e-12, "{first}");
+        }
+        for (a, b) in numbers(&last["q"]).iter().zip([2.2, 0.1, -0.9, 0.4, -0.6, 2.0]) {
+            assert!((a - b).abs() < 1e-9, "{last}");
+        }
+        assert!(numbers(&last["qd"]).iter().all(|v| v.abs() < 1e-9), "{last}");
+    }
+}
+
+/// The errors of `--profile time-optimal`, each naming what to change.
+#[test]
+fn plan_time_optimal_refuses_bad_input_by_name() {
+    let goal = ["plan", "--robot", "puma560", "--goal", "2.2,0.1,-0.9,0.4,-0.6,2"];
+    let cases: [(&[&str], &str); 4] = [
+        (&["--profile", "time-optimal"], "needs --max-torque"),
+        (&["--via", "1,0,0,0,0,0"], "belong to --profile time-optimal"),
+        (&["--profile", "time-optimal", "--max-torque", "100", "--via", "1,x,0,0,0,0"], "--via 1"),
+        // the gravity torque of the shoulder at the start is 37.5 N m
+        (&["--profile", "time-optimal", "--max-torque", "10"], "grid index 0"),
+    ];
+    for (args, expected) in cases {
+        let out = kinesight(&[&goal[..], args].concat());
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}
+
 /// `kinesight plan --rrd`: the robot and its joints at every sample, in a recording rerun
 /// verifies.
 #[test]

@@ -396,7 +396,7 @@ pub(crate) fn check_problem(
         for j in 0..n {
             if d.g[k * n + j].abs() > limits.max_torque[j] {
                 return Err(TrajectoryError::Infeasible(format!(
-                    "the gravity torque of joint {j} ({:.3} N m) exceeds its bound {} at grid \
+                    "the gravity torque of joint index {j} ({:.3} N m) exceeds its bound {} at grid \
                      index {k} (s = {s:.4})",
                     d.g[k * n + j],
                     limits.max_torque[j],
