@@ -33,7 +33,8 @@
 //! - every fixed point's velocity bound has a non-negative multiplier, computed from the KKT
 //!   stationarity in `b_k` with clarabel's row duals (so the restriction lost nothing).
 //!
-//! If either fails, the SOCP is solved again without fixed points, then under every row.
+//! If either fails, the SOCP is solved again without fixed points, then with the row sides near
+//! its last solution added (a cutting-plane step, up to three times), then under every row.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -445,30 +446,31 @@ struct Screened {
     fixed: Vec<usize>,
 }
 
-/// The constraint sides whose normalised slack on the profile `b` is below `margin` (all of
-/// them for an infinite margin) and the velocity bounds within `margin` (relative) of `b`; with
-/// `fix`, the inner points where `b` sits on its velocity bound are fixed there instead.
+/// The constraint sides whose normalised slack is below `margin` on any of `profiles` (`b` per
+/// grid point; all sides for an infinite margin) and the velocity bounds within `margin`
+/// (relative) of any; with `fix`, the inner points where the first profile sits on its velocity
+/// bound are fixed there instead.
 fn screen(
     rows: &[Row],
     xmax: &[f64],
     d: &PathDynamics,
-    b: &[f64],
+    profiles: &[&[f64]],
     margin: f64,
     fix: bool,
 ) -> Screened {
     let mut out = Screened::default();
     for r in rows {
-        let v = row_value(d, r, b);
+        let values: Vec<f64> = profiles.iter().map(|b| row_value(d, r, b)).collect();
         for sign in [1.0, -1.0] {
-            if 1.0 - sign * v < margin {
+            if values.iter().any(|v| 1.0 - sign * v < margin) {
                 out.sides.push((*r, sign));
             }
         }
     }
-    for k in (1..b.len() - 1).filter(|&k| xmax[k].is_finite()) {
-        if fix && b[k] >= (1.0 - 1e-9) * xmax[k] {
+    for k in (1..xmax.len() - 1).filter(|&k| xmax[k].is_finite()) {
+        if fix && profiles[0][k] >= (1.0 - 1e-9) * xmax[k] {
             out.fixed.push(k);
-        } else if b[k] > (1.0 - margin) * xmax[k] {
+        } else if profiles.iter().any(|b| b[k] > (1.0 - margin) * xmax[k]) {
             out.speed_points.push(k);
         }
     }
@@ -487,6 +489,10 @@ fn worst_violation(rows: &[Row], xmax: &[f64], d: &PathDynamics, b: &[f64]) -> f
 /// reachability profile. The optimum differs from that profile by a few 1e-3 relative at most,
 /// so the rows that bind at the optimum are among them, with a wide margin.
 const SCREEN_MARGIN: f64 = 0.1;
+
+/// Solves with rows added from the last solution, after the screened ones, before solving
+/// under every row.
+const SCREEN_ROUNDS: usize = 3;
 
 /// How far a screened solution may exceed a left-out constraint before a fuller problem is
 /// solved instead (the interior-point solution itself sits up to a few 1e-9 outside the rows it
@@ -702,8 +708,8 @@ fn solve_socp(
 /// where that profile sits on its velocity bound fixed there. The result is then certified
 /// against the full problem: every constraint it left out holds, and every fixed velocity bound
 /// has the multiplier sign the KKT conditions need. If not, the SOCP is solved again without
-/// fixed points, and then under all constraints. Either way the result is the optimum of the
-/// full problem.
+/// fixed points, then with the rows near its last solution added (up to three times), and at
+/// last under all rows. Either way the result is the optimum of the full problem.
 ///
 /// Errors: bad limits ([`TrajectoryError::InvalidLimit`]); a gravity torque above its bound at
 /// some grid point, start/end speeds above the velocity bound or no feasible parameterisation
@@ -734,11 +740,21 @@ fn parameterize_near(
     let xmax = speed_bounds(d, limits);
     let (b_start, b_end) = (options.start_speed.powi(2), options.end_speed.powi(2));
     let rows = constraint_rows(d, limits, options.discretization);
+    // Attempts, each certified or followed by the next: the screened problem with fixed
+    // points; without them; then (a cutting-plane step) also the sides near the last
+    // solution, which a missed binding row makes violate it; at last every side.
+    let mut profiles: Vec<Vec<f64>> = vec![reference.to_vec()];
     let mut iterations = 0;
     let mut found = None;
-    for (margin, fix) in [(SCREEN_MARGIN, true), (SCREEN_MARGIN, false), (f64::INFINITY, false)] {
-        let screened = screen(&rows, &xmax, d, reference, margin, fix);
-        let full = margin.is_infinite();
+    let mut only_full = false;
+    for attempt in 0..=SCREEN_ROUNDS + 1 {
+        let (fix, full) = (attempt == 0, attempt == SCREEN_ROUNDS + 1);
+        if only_full && !full {
+            continue;
+        }
+        let views: Vec<&[f64]> = profiles.iter().map(Vec::as_slice).collect();
+        let margin = if full { f64::INFINITY } else { SCREEN_MARGIN };
+        let screened = screen(&rows, &xmax, d, &views, margin, fix);
         if fix && screened.fixed.is_empty() {
             continue; // the same problem as the next attempt
         }
@@ -751,9 +767,13 @@ fn parameterize_near(
                     found = Some(s.b);
                     break;
                 }
+                if attempt > 0 {
+                    profiles.push(s.b);
+                }
             }
             Err(e) if full => return Err(e),
-            Err(_) => {}
+            // a relaxation without a solution (unbounded: too few rows) adds no profile
+            Err(_) => only_full = attempt > 0,
         }
     }
     let Some(mut b) = found else { unreachable!("the last attempt returns or breaks") };
@@ -920,7 +940,7 @@ mod tests {
     fn full(d: &PathDynamics, limits: &ToppLimits, options: &ToppOptions) -> Vec<f64> {
         let xmax = speed_bounds(d, limits);
         let rows = constraint_rows(d, limits, options.discretization);
-        let all = screen(&rows, &xmax, d, &vec![0.0; d.len()], f64::INFINITY, false);
+        let all = screen(&rows, &xmax, d, &[&vec![0.0; d.len()]], f64::INFINITY, false);
         solve_socp(d, &all, &xmax, options).unwrap().b
     }
 
@@ -934,7 +954,7 @@ mod tests {
                 let xmax = speed_bounds(&d, &limits);
                 let rows = constraint_rows(&d, &limits, scheme);
                 let screened =
-                    screen(&rows, &xmax, &d, &reference.speed_squared, SCREEN_MARGIN, true);
+                    screen(&rows, &xmax, &d, &[&reference.speed_squared], SCREEN_MARGIN, true);
                 let s = solve_socp(&d, &screened, &xmax, &options).unwrap();
                 let label = format!("velocity x{scale}, {scheme:?}");
                 assert!(s.dual_violation <= DUAL_TOLERANCE, "{label}: {}", s.dual_violation);
@@ -1019,7 +1039,7 @@ mod tests {
             let t_full = duration(&d, &full(&d, &limits, &options));
             for fix in [true, false] {
                 let screened =
-                    screen(&rows, &xmax, &d, &reference.speed_squared, SCREEN_MARGIN, fix);
+                    screen(&rows, &xmax, &d, &[&reference.speed_squared], SCREEN_MARGIN, fix);
                 let Ok(s) = solve_socp(&d, &screened, &xmax, &options) else { continue };
                 let t = duration(&d, &s.b);
                 let feasible = worst_violation(&rows, &xmax, &d, &s.b) <= SCREEN_VIOLATION;
