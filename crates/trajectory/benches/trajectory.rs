@@ -14,6 +14,9 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
+#[path = "../tests/common/topp_problems.rs"]
+mod topp_problems;
+
 use criterion::Criterion;
 use kinesight_trajectory::otg::{
     DofLimits, DofState, JerkLimitedTrajectory, OnlineGenerator, OtgInput, Planner,
@@ -197,23 +200,11 @@ fn bench_kinodynamic(c: &mut Criterion) {
 }
 
 fn bench_topp(c: &mut Criterion) {
-    use kinesight_trajectory::topp::{
-        PathDynamics, SplinePath, ToppLimits, ToppOptions, parameterize,
-    };
+    use kinesight_trajectory::topp::{PathDynamics, ToppOptions, parameterize};
     use kinesight_trajectory::topp_ra::ReachabilityPlanner;
     let robot = kinesight_robot::description::load("puma560").unwrap();
-    let path = SplinePath::through(&[
-        vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
-        vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
-        vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
-        vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
-    ])
-    .unwrap();
-    let limits = ToppLimits {
-        max_torque: vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3],
-        max_velocity: Some(vec![6.5, 6.5, 6.5, 4.5, 4.5, 4.5]),
-        max_acceleration: None,
-    };
+    let path = topp_problems::puma_path();
+    let limits = topp_problems::puma_limits(Some(1.0));
     let mut g = c.benchmark_group("topp");
     g.sample_size(30);
     g.bench_function("puma_6dof_100_points_dynamics_and_socp", |b| {

@@ -9,9 +9,11 @@
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
 use kinesight_robot::description;
-use kinesight_trajectory::topp::{
-    Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions, parameterize,
-};
+
+#[path = "../tests/common/topp_problems.rs"]
+mod topp_problems;
+
+use kinesight_trajectory::topp::{Discretization, PathDynamics, ToppOptions, parameterize};
 use kinesight_trajectory::topp_ra::ReachabilityPlanner;
 use std::io::Write;
 use std::time::Instant;
@@ -24,24 +26,12 @@ fn main() {
         _ => Discretization::Interpolation,
     };
     let robot = description::load("puma560").expect("puma560");
-    let path = SplinePath::through(&[
-        vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
-        vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
-        vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
-        vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
-    ])
-    .unwrap();
-    let torque = vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
+    let path = topp_problems::puma_path();
     // KT_VELOCITY_SCALE scales the velocity limits (1.5: the torque limits bind everywhere)
     let velocity_scale: f64 =
         std::env::var("KT_VELOCITY_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
-    let velocity: Vec<f64> =
-        [6.5, 6.5, 6.5, 4.5, 4.5, 4.5].iter().map(|v| v * velocity_scale).collect();
-    let limits = ToppLimits {
-        max_torque: torque.clone(),
-        max_velocity: Some(velocity.clone()),
-        max_acceleration: None,
-    };
+    let limits = topp_problems::puma_limits(Some(velocity_scale));
+    let (torque, velocity) = (&limits.max_torque, limits.max_velocity.as_ref().unwrap());
     let tolerance =
         std::env::var("TOPP_TOLERANCE").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-9);
     let options = ToppOptions { discretization: scheme, tolerance, ..ToppOptions::default() };

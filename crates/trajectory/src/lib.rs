@@ -28,6 +28,10 @@
 // values, which `x <= 0.0` would let through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+// The unit tests share fixtures with the integration tests, which name the crate.
+#[cfg(test)]
+extern crate self as kinesight_trajectory;
+
 mod error;
 pub mod kinodynamic;
 pub mod otg;

@@ -905,29 +905,20 @@ impl JointTrajectory for ParameterizedTrajectory<'_> {
 }
 
 #[cfg(test)]
+#[path = "../tests/common/topp_problems.rs"]
+mod topp_problems;
+
+#[cfg(test)]
 mod tests {
+    use super::topp_problems::{puma_limits, puma_path, random_problem};
     use super::*;
     use kinesight_robot::description;
 
-    /// The benchmark problem: the Puma path of `benches/trajectory.rs`, the torque and
-    /// (scaled) velocity limits of Table 4.5, 100 points.
+    /// The benchmark problem (velocity limits scaled), 100 points.
     fn puma(velocity_scale: f64) -> (PathDynamics, ToppLimits) {
         let robot = description::load("puma560").unwrap();
-        let path = SplinePath::through(&[
-            vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
-            vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
-            vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
-            vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
-        ])
-        .unwrap();
-        let limits = ToppLimits {
-            max_torque: vec![97.6, 186.4, 89.4, 24.2, 20.1, 21.3],
-            max_velocity: Some(
-                [6.5, 6.5, 6.5, 4.5, 4.5, 4.5].iter().map(|v| v * velocity_scale).collect(),
-            ),
-            max_acceleration: None,
-        };
-        (PathDynamics::compute(&robot, &path, 100).unwrap(), limits)
+        let d = PathDynamics::compute(&robot, &puma_path(), 100).unwrap();
+        (d, puma_limits(Some(velocity_scale)))
     }
 
     fn duration(d: &PathDynamics, b: &[f64]) -> f64 {
@@ -999,43 +990,16 @@ mod tests {
 
     #[test]
     fn the_certificate_is_never_wrong_and_the_dual_check_can_fire() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let robot = description::load("puma560").unwrap();
         // the random problems of tests/topp_ra.rs (same seed and draws)
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2018);
         let (mut certified, mut rejected) = (0, 0);
         for case in 0..20 {
-            let waypoints: Vec<Vec<f64>> = (0..rng.random_range(2..6))
-                .map(|_| (0..6).map(|_| rng.random_range(-1.5..1.5)).collect())
-                .collect();
-            let path = SplinePath::through(&waypoints).unwrap();
-            let points = rng.random_range(30..160);
-            let d = PathDynamics::compute(&robot, &path, points).unwrap();
-            let torque_scale = rng.random_range(0.8..1.5);
-            let limits = ToppLimits {
-                max_torque: [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]
-                    .iter()
-                    .map(|t| t * torque_scale)
-                    .collect(),
-                max_velocity: rng.random_bool(0.7).then(|| {
-                    [6.5, 6.5, 6.5, 4.5, 4.5, 4.5]
-                        .iter()
-                        .map(|v| v * rng.random_range(0.2..1.2))
-                        .collect()
-                }),
-                max_acceleration: rng
-                    .random_bool(0.3)
-                    .then(|| (0..6).map(|_| rng.random_range(5.0..40.0)).collect()),
-            };
-            let discretization = if rng.random_bool(0.5) {
-                Discretization::Interpolation
-            } else {
-                Discretization::Collocation
-            };
-            let options = ToppOptions { discretization, ..ToppOptions::default() };
+            let (d, limits, options, _) = random_problem(&mut rng, &robot, case);
             let reference = ReachabilityPlanner::new().solve(&d, &limits, &options).unwrap();
             let xmax = speed_bounds(&d, &limits);
-            let rows = constraint_rows(&d, &limits, discretization);
+            let rows = constraint_rows(&d, &limits, options.discretization);
             let t_full = duration(&d, &full(&d, &limits, &options));
             for fix in [true, false] {
                 let screened =

@@ -12,18 +12,8 @@ use kinesight_trajectory::topp::{
 };
 use kinesight_trajectory::{JointTrajectory, TrajectoryError};
 
-const PUMA_TORQUE: [f64; 6] = [97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
-const PUMA_VELOCITY: [f64; 6] = [6.5, 6.5, 6.5, 4.5, 4.5, 4.5];
-
-pub fn puma_path() -> SplinePath {
-    SplinePath::through(&[
-        vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
-        vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
-        vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
-        vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
-    ])
-    .unwrap()
-}
+mod common;
+use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, puma_path};
 
 #[test]
 fn one_joint_bang_bang_is_exact() {

@@ -14,22 +14,13 @@ use kinesight_trajectory::topp::{
     self, Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions, ToppSolution,
 };
 use kinesight_trajectory::topp_ra::{self, ReachabilityPlanner};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-const PUMA_TORQUE: [f64; 6] = [97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
-const PUMA_VELOCITY: [f64; 6] = [6.5, 6.5, 6.5, 4.5, 4.5, 4.5];
-const ACTIVE: f64 = 1.0 - 1e-6;
+mod common;
+use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, puma_path, random_problem};
 
-fn puma_path() -> SplinePath {
-    SplinePath::through(&[
-        vec![0.0, -0.6, 0.4, 0.0, 0.5, 0.0],
-        vec![0.9, -0.2, 0.2, 0.6, 0.9, 0.7],
-        vec![1.6, 0.3, -0.5, 1.1, 0.2, 1.4],
-        vec![2.2, 0.1, -0.9, 0.4, -0.6, 2.0],
-    ])
-    .unwrap()
-}
+const ACTIVE: f64 = 1.0 - 1e-6;
 
 /// The largest |tau_j| / tau_max_j and |qdd_j| / a_max_j over the constraint points of the scheme,
 /// from the robot's inverse dynamics (not from the path coefficients the solvers used).
@@ -297,29 +288,7 @@ fn random_paths_match_the_socp() {
     let mut rng = ChaCha8Rng::seed_from_u64(2018);
     let (mut exact, mut uncertified, mut worst) = (0, 0, 0.0_f64);
     for case in 0..20 {
-        let waypoints: Vec<Vec<f64>> = (0..rng.random_range(2..6))
-            .map(|_| (0..6).map(|_| rng.random_range(-1.5..1.5)).collect())
-            .collect();
-        let path = SplinePath::through(&waypoints).unwrap();
-        let points = rng.random_range(30..160);
-        let d = PathDynamics::compute(&robot, &path, points).unwrap();
-        let torque_scale = rng.random_range(0.8..1.5);
-        let limits = ToppLimits {
-            max_torque: PUMA_TORQUE.iter().map(|t| t * torque_scale).collect(),
-            max_velocity: rng
-                .random_bool(0.7)
-                .then(|| PUMA_VELOCITY.iter().map(|v| v * rng.random_range(0.2..1.2)).collect()),
-            max_acceleration: rng
-                .random_bool(0.3)
-                .then(|| (0..6).map(|_| rng.random_range(5.0..40.0)).collect()),
-        };
-        let scheme = if rng.random_bool(0.5) {
-            Discretization::Interpolation
-        } else {
-            Discretization::Collocation
-        };
-        let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
-        let label = format!("case {case} ({points} points, {scheme:?})");
+        let (d, limits, options, label) = random_problem(&mut rng, &robot, case);
         let c = compare(&robot, &d, &limits, &options, &label, false);
         println!(
             "{label}: T = {:.9} s, SOCP {:.9} s (rescaled by {:.2e}), relative {:+.2e}, {} uncertified steps",
