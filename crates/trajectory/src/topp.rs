@@ -460,9 +460,15 @@ fn screen(
 ) -> Screened {
     let mut out = Screened::default();
     for r in rows {
-        let values: Vec<f64> = profiles.iter().map(|b| row_value(d, r, b)).collect();
-        for sign in [1.0, -1.0] {
-            if values.iter().any(|v| 1.0 - sign * v < margin) {
+        // the smallest slack of each side over the profiles
+        let (mut upper, mut lower) = (f64::INFINITY, f64::INFINITY);
+        for b in profiles {
+            let v = row_value(d, r, b);
+            upper = upper.min(1.0 - v);
+            lower = lower.min(1.0 + v);
+        }
+        for (sign, slack) in [(1.0, upper), (-1.0, lower)] {
+            if slack < margin {
                 out.sides.push((*r, sign));
             }
         }
