@@ -408,23 +408,24 @@ pub(crate) fn check_problem(
     Ok(())
 }
 
-/// The velocity bound on b at every grid point: `min_j v_j² / q_s,j²` (infinity where the path
-/// does not move a joint).
-fn speed_bounds(d: &PathDynamics, limits: &ToppLimits) -> Vec<f64> {
+/// The velocity bound on `b` at grid point `k`: `min_j v_j² / q_s,j²` (infinity where no joint
+/// moves or without velocity limits).
+pub(crate) fn speed_bound(d: &PathDynamics, limits: &ToppLimits, k: usize) -> f64 {
     let n = d.dof;
-    (0..d.grid.len())
-        .map(|k| {
-            let mut bound = f64::INFINITY;
-            if let Some(v) = &limits.max_velocity {
-                for (&vj, &qs) in v.iter().zip(&d.qs[k * n..(k + 1) * n]) {
-                    if qs != 0.0 {
-                        bound = bound.min(vj * vj / (qs * qs));
-                    }
-                }
+    let mut bound = f64::INFINITY;
+    if let Some(v) = &limits.max_velocity {
+        for (&vj, &qs) in v.iter().zip(&d.qs[k * n..(k + 1) * n]) {
+            if qs != 0.0 {
+                bound = bound.min(vj * vj / (qs * qs));
             }
-            bound
-        })
-        .collect()
+        }
+    }
+    bound
+}
+
+/// [`speed_bound`] at every grid point.
+fn speed_bounds(d: &PathDynamics, limits: &ToppLimits) -> Vec<f64> {
+    (0..d.grid.len()).map(|k| speed_bound(d, limits, k)).collect()
 }
 
 /// The value `coef_a a_k + coef_b b_p + offset` of a row on a profile (`a` from `b`).

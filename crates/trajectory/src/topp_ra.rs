@@ -72,7 +72,9 @@
 //! problem of that size (only an error message allocates).
 
 use crate::error::{Result, TrajectoryError};
-use crate::topp::{Discretization, PathDynamics, ToppLimits, ToppOptions, ToppSolution};
+use crate::topp::{
+    Discretization, PathDynamics, ToppLimits, ToppOptions, ToppSolution, speed_bound,
+};
 
 /// The bound on `x = s'^2` used when no velocity limit bounds it: reaching it means that no
 /// limit bounds the path speed on that stage (an error).
@@ -463,21 +465,6 @@ fn row_band(px: f64, qy: f64, offset: f64, range: &mut (f64, f64)) -> Band {
         range.1 = f64::NEG_INFINITY;
     }
     Band::FREE
-}
-
-/// The velocity bound on `x` at grid point `k`: `min_j v_j^2 / q_s,j^2` (infinity where no
-/// joint moves or without velocity limits), as topp.rs computes it.
-fn speed_bound(d: &PathDynamics, limits: &ToppLimits, k: usize) -> f64 {
-    let n = d.dof();
-    let mut bound = f64::INFINITY;
-    if let Some(v) = &limits.max_velocity {
-        for (&vj, &qs) in v.iter().zip(&d.qs[k * n..(k + 1) * n]) {
-            if qs != 0.0 {
-                bound = bound.min(vj * vj / (qs * qs));
-            }
-        }
-    }
-    bound
 }
 
 /// The checks of topp.rs's `parameterize` (limits, boundary speeds, gravity torques), plus the

@@ -5,7 +5,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
-use kinesight_robot::{DynamicsOptions, JointType, LinkInertia, MdhParameters, Robot, description};
+use kinesight_robot::{DynamicsOptions, description};
 use kinesight_trajectory::topp::{
     Discretization, ParameterizedTrajectory, PathDynamics, SplinePath, ToppLimits, ToppOptions,
     parameterize,
@@ -13,19 +13,12 @@ use kinesight_trajectory::topp::{
 use kinesight_trajectory::{JointTrajectory, TrajectoryError};
 
 mod common;
-use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, puma_path};
+use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, one_joint_problem, puma_path};
 
 #[test]
 fn one_joint_bang_bang_is_exact() {
     // a single vertical-axis joint of inertia I, path q = L s: T = 2 sqrt(L I / tau_max)
-    let mut robot = Robot::from_mdh(
-        "one joint",
-        &[(JointType::Revolute, MdhParameters::new(0.0, 0.0, 0.0, 0.0))],
-    );
-    robot.joints_mut()[0].inertia = LinkInertia { zz: 0.8, m: 1.0, ..LinkInertia::default() };
-    let path = SplinePath::through(&[vec![0.2], vec![1.7]]).unwrap();
-    let d = PathDynamics::compute(&robot, &path, 51).unwrap();
-    let limits = ToppLimits { max_torque: vec![3.0], max_velocity: None, max_acceleration: None };
+    let (_robot, d, limits) = one_joint_problem();
     let sol = parameterize(&d, &limits, &ToppOptions::default()).unwrap();
     let exact = 2.0 * (1.5_f64 * 0.8 / 3.0).sqrt();
     assert!((sol.duration - exact).abs() < 1e-6 * exact, "{} vs {exact}", sol.duration);

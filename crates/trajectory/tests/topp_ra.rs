@@ -8,7 +8,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
-use kinesight_robot::{DynamicsOptions, JointType, LinkInertia, MdhParameters, Robot, description};
+use kinesight_robot::{DynamicsOptions, Robot, description};
 use kinesight_trajectory::TrajectoryError;
 use kinesight_trajectory::topp::{
     self, Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions, ToppSolution,
@@ -18,7 +18,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 mod common;
-use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, puma_path, random_problem};
+use common::topp_problems::{
+    PUMA_TORQUE, PUMA_VELOCITY, one_joint_problem, puma_limits, puma_path, random_problem,
+};
 
 const ACTIVE: f64 = 1.0 - 1e-6;
 
@@ -160,25 +162,10 @@ fn compare(
     Compared { ours, socp, rel, uncertified, switches }
 }
 
-fn puma_limits(velocity: bool) -> ToppLimits {
-    ToppLimits {
-        max_torque: PUMA_TORQUE.to_vec(),
-        max_velocity: velocity.then(|| PUMA_VELOCITY.to_vec()),
-        max_acceleration: None,
-    }
-}
-
 #[test]
 fn one_joint_bang_bang_is_exact() {
     // a single vertical-axis joint of inertia I, path q = L s: T = 2 sqrt(L I / tau_max)
-    let mut robot = Robot::from_mdh(
-        "one joint",
-        &[(JointType::Revolute, MdhParameters::new(0.0, 0.0, 0.0, 0.0))],
-    );
-    robot.joints_mut()[0].inertia = LinkInertia { zz: 0.8, m: 1.0, ..LinkInertia::default() };
-    let path = SplinePath::through(&[vec![0.2], vec![1.7]]).unwrap();
-    let d = PathDynamics::compute(&robot, &path, 51).unwrap();
-    let limits = ToppLimits { max_torque: vec![3.0], max_velocity: None, max_acceleration: None };
+    let (robot, d, limits) = one_joint_problem();
     let sol = topp_ra::parameterize(&d, &limits, &ToppOptions::default()).unwrap();
     let exact = 2.0 * (1.5_f64 * 0.8 / 3.0).sqrt();
     // constant torque: the grid is exact here, to rounding
@@ -199,7 +186,7 @@ fn puma_matches_the_socp_in_both_schemes() {
     for scheme in [Discretization::Interpolation, Discretization::Collocation] {
         let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
         let Compared { ours, socp, rel, uncertified, .. } =
-            compare(&robot, &d, &puma_limits(true), &options, "puma", true);
+            compare(&robot, &d, &puma_limits(Some(1.0)), &options, "puma", true);
         assert_eq!(uncertified, 0);
         assert!(rel.abs() < 1e-6);
         println!(
@@ -230,14 +217,14 @@ fn velocity_limited_torque_limited_and_acceleration_limited() {
     // velocity-limited: slow joints, the velocity bound binds on most of the path
     let slow = ToppLimits {
         max_velocity: Some(PUMA_VELOCITY.iter().map(|v| v * 0.15).collect()),
-        ..puma_limits(true)
+        ..puma_limits(Some(1.0))
     };
     // torque-limited: no velocity limit
-    let torque_only = puma_limits(false);
+    let torque_only = puma_limits(None);
     // joint accelerations too
     let accel = ToppLimits {
         max_acceleration: Some(vec![8.0, 8.0, 10.0, 20.0, 20.0, 20.0]),
-        ..puma_limits(true)
+        ..puma_limits(Some(1.0))
     };
     for (label, d, limits) in [
         ("velocity-limited", &puma, slow),
@@ -278,7 +265,7 @@ fn velocity_limited_torque_limited_and_acceleration_limited() {
     }
     // moving start and end
     let options = ToppOptions { start_speed: 0.4, end_speed: 0.7, ..ToppOptions::default() };
-    let c = compare(&robot, &puma, &puma_limits(true), &options, "moving ends", true);
+    let c = compare(&robot, &puma, &puma_limits(Some(1.0)), &options, "moving ends", true);
     assert!(c.uncertified == 0 && c.rel.abs() < 1e-6);
 }
 
@@ -319,7 +306,7 @@ fn a_reused_planner_gives_the_fresh_result() {
     let mut out = planner
         .solve(
             &PathDynamics::compute(&robot, &puma_path(), 150).unwrap(),
-            &puma_limits(true),
+            &puma_limits(Some(1.0)),
             &ToppOptions::default(),
         )
         .unwrap();
@@ -328,8 +315,8 @@ fn a_reused_planner_gives_the_fresh_result() {
     {
         let d = PathDynamics::compute(&robot, &puma_path(), points).unwrap();
         let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
-        planner.plan(&d, &puma_limits(true), &options, &mut out).unwrap();
-        assert_eq!(out, topp_ra::parameterize(&d, &puma_limits(true), &options).unwrap());
+        planner.plan(&d, &puma_limits(Some(1.0)), &options, &mut out).unwrap();
+        assert_eq!(out, topp_ra::parameterize(&d, &puma_limits(Some(1.0)), &options).unwrap());
         assert!(planner.lp_steps() >= 2 * (points - 1));
     }
 }
@@ -347,7 +334,7 @@ fn infeasible_problems_are_errors_that_name_the_grid_index() {
     let d = PathDynamics::compute(&robot, &puma_path(), 50).unwrap();
     let options = ToppOptions::default();
     // bad limits
-    let mut limits = puma_limits(false);
+    let mut limits = puma_limits(None);
     limits.max_torque[2] = -1.0;
     assert!(matches!(
         topp_ra::parameterize(&d, &limits, &options),
@@ -361,26 +348,26 @@ fn infeasible_problems_are_errors_that_name_the_grid_index() {
     assert_eq!(named_index(&e), 0, "{e}");
     // an end speed no torque can hold at the end of the path: K_{N-1} is empty
     let fast_end = ToppOptions { end_speed: 20.0, ..options };
-    let e = topp_ra::parameterize(&d, &puma_limits(false), &fast_end).unwrap_err();
+    let e = topp_ra::parameterize(&d, &puma_limits(None), &fast_end).unwrap_err();
     println!("{e}");
     assert!(matches!(e, TrajectoryError::Infeasible(_)), "{e}");
     assert!(e.to_string().contains("controllable set"), "{e}");
     assert_eq!(named_index(&e), d.len() - 2, "{e}");
-    assert!(topp::parameterize(&d, &puma_limits(false), &fast_end).is_err());
+    assert!(topp::parameterize(&d, &puma_limits(None), &fast_end).is_err());
     // a start speed from which the arm cannot stop by the end: 0 not reachable, x_0 not in K_0
     let fast_start = ToppOptions { start_speed: 30.0, ..options };
-    let e = topp_ra::parameterize(&d, &puma_limits(false), &fast_start).unwrap_err();
+    let e = topp_ra::parameterize(&d, &puma_limits(None), &fast_start).unwrap_err();
     println!("{e}");
     assert!(matches!(e, TrajectoryError::Infeasible(_)), "{e}");
     assert_eq!(named_index(&e), 0, "{e}");
-    assert!(topp::parameterize(&d, &puma_limits(false), &fast_start).is_err());
+    assert!(topp::parameterize(&d, &puma_limits(None), &fast_start).is_err());
     // start speed above the velocity bound
-    let e = topp_ra::parameterize(&d, &puma_limits(true), &fast_start).unwrap_err();
+    let e = topp_ra::parameterize(&d, &puma_limits(Some(1.0)), &fast_start).unwrap_err();
     assert_eq!(named_index(&e), 0, "{e}");
     // bad speeds
     let negative = ToppOptions { start_speed: -1.0, ..options };
     assert!(matches!(
-        topp_ra::parameterize(&d, &puma_limits(true), &negative),
+        topp_ra::parameterize(&d, &puma_limits(Some(1.0)), &negative),
         Err(TrajectoryError::InvalidInput(_))
     ));
 }

@@ -4,7 +4,7 @@
 
 #![allow(dead_code)] // each including target uses a part
 
-use kinesight_robot::Robot;
+use kinesight_robot::{JointType, LinkInertia, MdhParameters, Robot};
 use kinesight_trajectory::topp::{
     Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions,
 };
@@ -68,4 +68,19 @@ pub fn random_problem(
     let options = ToppOptions { discretization, ..ToppOptions::default() };
     let label = format!("case {case} ({points} points, {discretization:?})");
     (d, limits, options, label)
+}
+
+/// A single vertical-axis joint of inertia 0.8 kg m² moved from 0.2 to 1.7 rad (path
+/// q = 0.2 + 1.5 s) under a 3 N m torque bound, on 51 grid points: bang-bang in
+/// T = 2 sqrt(1.5 * 0.8 / 3) s. Returns the robot, the path coefficients and the limits.
+pub fn one_joint_problem() -> (Robot, PathDynamics, ToppLimits) {
+    let mut robot = Robot::from_mdh(
+        "one joint",
+        &[(JointType::Revolute, MdhParameters::new(0.0, 0.0, 0.0, 0.0))],
+    );
+    robot.joints_mut()[0].inertia = LinkInertia { zz: 0.8, m: 1.0, ..LinkInertia::default() };
+    let path = SplinePath::through(&[vec![0.2], vec![1.7]]).unwrap();
+    let d = PathDynamics::compute(&robot, &path, 51).unwrap();
+    let limits = ToppLimits { max_torque: vec![3.0], max_velocity: None, max_acceleration: None };
+    (robot, d, limits)
 }
