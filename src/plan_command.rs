@@ -47,8 +47,9 @@ pub enum PlanProfile {
 pub enum ToppSolver {
     /// The second-order cone program (clarabel): the optimum of the discretised problem.
     Socp,
-    /// Reachability analysis (TOPP-RA): ten times faster, at most a few 1e-3 slower where a
-    /// limit's bound decreases with the speed (see `uncertified_steps`).
+    /// Reachability analysis (TOPP-RA): ten times faster; where a limit's bound decreases with
+    /// the speed its greedy profile can be slower than the optimum (by a median 2e-4 on random
+    /// paths, up to 9% on coarse grids).
     Reachability,
 }
 

@@ -24,17 +24,19 @@
 //!
 //! Of the `2 x dof` two-sided rows per interval, one or two bind at the optimum, and on a
 //! velocity-limited stretch `b_k = xmax_k` is a constant. The reachability analysis of
-//! [`crate::topp_ra`] (tens of microseconds) gives a profile within a few 1e-3 of the optimum, so
-//! the first SOCP gets only the row sides within a normalised slack of 0.1 of their bound on
-//! that profile, and takes the points where it sits on its velocity bound as constants (their `b`,
+//! [`crate::topp_ra`] (tens of microseconds) gives a profile at or near the optimum (the optimum
+//! itself where it is certified; over 400 random Puma paths otherwise a median 2e-4 and at worst
+//! 9% slower, on coarse grids), so the first SOCP gets only the row sides within a normalised
+//! slack of 0.1 of their bound on that profile, and takes the points where it sits on its velocity bound as constants (their `b`,
 //! `c` and, between two of them, `d` leave the problem). On the Puma benchmark path that is 87
 //! of 2376 row sides and 130 of 295 variables. The result is certified for the full problem:
 //! - every left-out row holds (the optimum of a relaxation that is feasible is optimal);
 //! - every fixed point's velocity bound has a non-negative multiplier, computed from the KKT
 //!   stationarity in `b_k` with clarabel's row duals (so the restriction lost nothing).
 //!
-//! If either fails, the SOCP is solved again without fixed points, then with the row sides near
-//! its last solution added (a cutting-plane step, up to three times), then under every row.
+//! If either fails, the SOCP is solved again: a wrong multiplier sign releases the fixed points,
+//! a violated row adds the row sides near that solution (a cutting-plane step); after four
+//! screened solves, under every row.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -440,6 +442,9 @@ fn row_value(d: &PathDynamics, r: &Row, b: &[f64]) -> f64 {
 struct Screened {
     /// Row sides `sign * value <= 1`.
     sides: Vec<(Row, f64)>,
+    /// Per row (in the order of `constraint_rows`), whether its upper and lower sides are
+    /// among `sides`.
+    kept: Vec<[bool; 2]>,
     /// Inner grid points whose velocity bound `b_k <= xmax_k` is a constraint.
     speed_points: Vec<usize>,
     /// Inner grid points whose `b_k` is fixed at its velocity bound `xmax_k`: a restriction,
@@ -468,6 +473,7 @@ fn screen(
             upper = upper.min(1.0 - v);
             lower = lower.min(1.0 + v);
         }
+        out.kept.push([upper < margin, lower < margin]);
         for (sign, slack) in [(1.0, upper), (-1.0, lower)] {
             if slack < margin {
                 out.sides.push((*r, sign));
@@ -484,26 +490,57 @@ fn screen(
     out
 }
 
-/// The largest violation of any constraint by the profile `b` (normalised rows: how far
-/// `|value|` exceeds 1; velocity: how far `b / xmax` exceeds 1); 0 when feasible.
-fn worst_violation(rows: &[Row], xmax: &[f64], d: &PathDynamics, b: &[f64]) -> f64 {
-    let rows = rows.iter().map(|r| row_value(d, r, b).abs() - 1.0);
-    let speeds = b.iter().zip(xmax).map(|(b, x)| b / x - 1.0);
-    rows.chain(speeds).fold(0.0, f64::max)
+/// The largest violation by the profile `b` of a constraint that the SOCP of `screened` did
+/// not impose: normalised rows, how far `|value|` exceeds 1; velocity, how far `b / xmax`
+/// exceeds 1; 0 when none is violated. A kept side between two known points (ends or fixed)
+/// has no variable, so it is checked here too; the other kept sides are the solver's to meet
+/// (to its tolerance; the final scaling absorbs the rest).
+fn left_out_violation(
+    rows: &[Row],
+    xmax: &[f64],
+    d: &PathDynamics,
+    b: &[f64],
+    screened: &Screened,
+) -> f64 {
+    let last = b.len() - 1;
+    let mut known = vec![false; b.len()];
+    known[0] = true;
+    known[last] = true;
+    for &k in &screened.fixed {
+        known[k] = true;
+    }
+    let mut worst: f64 = 0.0;
+    for (r, kept) in rows.iter().zip(&screened.kept) {
+        let imposed = !(known[r.interval] && known[r.interval + 1]);
+        let v = row_value(d, r, b);
+        for (excess, kept) in [(v - 1.0, kept[0]), (-v - 1.0, kept[1])] {
+            if excess > worst && !(kept && imposed) {
+                worst = excess;
+            }
+        }
+    }
+    let mut imposed = known;
+    for &k in &screened.speed_points {
+        imposed[k] = true;
+    }
+    for k in (1..last).filter(|&k| !imposed[k]) {
+        worst = worst.max(b[k] / xmax[k] - 1.0);
+    }
+    worst
 }
 
 /// Rows kept in the first solves: those within this normalised slack of their bound on the
-/// reachability profile. The optimum differs from that profile by a few 1e-3 relative at most,
-/// so the rows that bind at the optimum are among them, with a wide margin.
+/// reachability profile. Where that profile is certified it is the optimum, so the rows that
+/// bind are among them with a wide margin; where it is not, the cutting-plane rounds add the
+/// rows it missed.
 const SCREEN_MARGIN: f64 = 0.1;
 
-/// Solves with rows added from the last solution, after the screened ones, before solving
-/// under every row.
-const SCREEN_ROUNDS: usize = 3;
+/// Screened solves (the first, then releases of the fixed points and cutting-plane steps)
+/// before solving under every row.
+const SCREEN_ROUNDS: usize = 4;
 
 /// How far a screened solution may exceed a left-out constraint before a fuller problem is
-/// solved instead (the interior-point solution itself sits up to a few 1e-9 outside the rows it
-/// was given; the final scaling absorbs those).
+/// solved instead (about the interior-point tolerance).
 const SCREEN_VIOLATION: f64 = 1e-7;
 
 /// How negative the multiplier of a fixed velocity bound may be, relative to the traversal
@@ -714,9 +751,10 @@ fn solve_socp(
 /// constraints can bind. The SOCP is solved under those (about a tenth of all), with the points
 /// where that profile sits on its velocity bound fixed there. The result is then certified
 /// against the full problem: every constraint it left out holds, and every fixed velocity bound
-/// has the multiplier sign the KKT conditions need. If not, the SOCP is solved again without
-/// fixed points, then with the rows near its last solution added (up to three times), and at
-/// last under all rows. Either way the result is the optimum of the full problem.
+/// has the multiplier sign the KKT conditions need. If not, the SOCP is solved again: without
+/// the fixed points if a multiplier had the wrong sign, with the rows near its last solution
+/// added if a left-out row was violated (four solves at most), and at last under every row.
+/// Either way the result is the optimum of the full problem.
 ///
 /// Errors: bad limits ([`TrajectoryError::InvalidLimit`]); a gravity torque above its bound at
 /// some grid point, start/end speeds above the velocity bound or no feasible parameterisation
@@ -747,43 +785,40 @@ fn parameterize_near(
     let xmax = speed_bounds(d, limits);
     let (b_start, b_end) = (options.start_speed.powi(2), options.end_speed.powi(2));
     let rows = constraint_rows(d, limits, options.discretization);
-    // Attempts, each certified or followed by the next: the screened problem with fixed
-    // points; without them; then (a cutting-plane step) also the sides near the last
-    // solution, which a missed binding row makes violate it; at last every side.
+    // Rounds, each certified or followed by the next: the screened problem with the points
+    // fixed; a fixed bound with a multiplier of the wrong sign releases them all; a violated
+    // left-out row adds the sides near that solution (a cutting-plane step). An unsolvable
+    // relaxation (too few rows: unbounded), or no certificate in SCREEN_ROUNDS rounds, leads to
+    // the full problem.
     let mut profiles: Vec<Vec<f64>> = vec![reference.to_vec()];
+    let mut fix = true;
     let mut iterations = 0;
     let mut found = None;
-    let mut only_full = false;
-    for attempt in 0..=SCREEN_ROUNDS + 1 {
-        let (fix, full) = (attempt == 0, attempt == SCREEN_ROUNDS + 1);
-        if only_full && !full {
-            continue;
-        }
+    for _ in 0..SCREEN_ROUNDS {
         let views: Vec<&[f64]> = profiles.iter().map(Vec::as_slice).collect();
-        let margin = if full { f64::INFINITY } else { SCREEN_MARGIN };
-        let screened = screen(&rows, &xmax, d, &views, margin, fix);
-        if fix && screened.fixed.is_empty() {
-            continue; // the same problem as the next attempt
+        let screened = screen(&rows, &xmax, d, &views, SCREEN_MARGIN, fix);
+        let Ok(s) = solve_socp(d, &screened, &xmax, options) else { break };
+        iterations += s.iterations;
+        let multipliers_hold = s.dual_violation <= DUAL_TOLERANCE;
+        let feasible = left_out_violation(&rows, &xmax, d, &s.b, &screened) <= SCREEN_VIOLATION;
+        if multipliers_hold && feasible {
+            found = Some(s.b);
+            break;
         }
-        match solve_socp(d, &screened, &xmax, options) {
-            Ok(s) => {
-                iterations += s.iterations;
-                let certified = s.dual_violation <= DUAL_TOLERANCE
-                    && worst_violation(&rows, &xmax, d, &s.b) <= SCREEN_VIOLATION;
-                if full || certified {
-                    found = Some(s.b);
-                    break;
-                }
-                if attempt > 0 {
-                    profiles.push(s.b);
-                }
-            }
-            Err(e) if full => return Err(e),
-            // a relaxation without a solution (unbounded: too few rows) adds no profile
-            Err(_) => only_full = attempt > 0,
+        fix &= multipliers_hold;
+        if !feasible {
+            profiles.push(s.b);
         }
     }
-    let Some(mut b) = found else { unreachable!("the last attempt returns or breaks") };
+    let mut b = match found {
+        Some(b) => b,
+        None => {
+            let all = screen(&rows, &xmax, d, &[reference], f64::INFINITY, false);
+            let s = solve_socp(d, &all, &xmax, options)?;
+            iterations += s.iterations;
+            s.b
+        }
+    };
     // the largest scale within every bound
     let accel_of = |b: &[f64]| -> Vec<f64> {
         (0..intervals).map(|k| (b[k + 1] - b[k]) / (2.0 * (d.grid[k + 1] - d.grid[k]))).collect()
@@ -956,7 +991,7 @@ mod tests {
                 let s = solve_socp(&d, &screened, &xmax, &options).unwrap();
                 let label = format!("velocity x{scale}, {scheme:?}");
                 assert!(s.dual_violation <= DUAL_TOLERANCE, "{label}: {}", s.dual_violation);
-                let violation = worst_violation(&rows, &xmax, &d, &s.b);
+                let violation = left_out_violation(&rows, &xmax, &d, &s.b, &screened);
                 assert!(violation <= SCREEN_VIOLATION, "{label}: {violation}");
                 let (t, t_full) = (duration(&d, &s.b), duration(&d, &full(&d, &limits, &options)));
                 assert!((t / t_full - 1.0).abs() < 1e-8, "{label}: {t} vs {t_full}");
@@ -1013,7 +1048,8 @@ mod tests {
                     screen(&rows, &xmax, &d, &[&reference.speed_squared], SCREEN_MARGIN, fix);
                 let Ok(s) = solve_socp(&d, &screened, &xmax, &options) else { continue };
                 let t = duration(&d, &s.b);
-                let feasible = worst_violation(&rows, &xmax, &d, &s.b) <= SCREEN_VIOLATION;
+                let feasible =
+                    left_out_violation(&rows, &xmax, &d, &s.b, &screened) <= SCREEN_VIOLATION;
                 let label = format!("case {case}, fix {fix}: T = {t:.9} s, full {t_full:.9} s");
                 if feasible && s.dual_violation <= DUAL_TOLERANCE {
                     assert!((t / t_full - 1.0).abs() < 1e-8, "{label}");

@@ -221,8 +221,10 @@ impl ReachabilityPlanner {
     /// The number of forward steps of the last plan whose largest `x_{i+1}` was set by a row
     /// that decreases with `x_i` (a line of negative slope in the `(x_i, x_{i+1})` plane). When it
     /// is 0, the profile is the exact optimum of the discretised problem (see "Optimality" in
-    /// the module documentation); otherwise it can be slightly slower than the optimum (the
-    /// SOCP's), by up to a few 1e-3 relative in our tests.
+    /// the module documentation); otherwise it can be slower than the optimum (the SOCP's): over
+    /// 400 random Puma paths (`many_random_paths_match_the_socp` in tests/topp_ra.rs), 183
+    /// had uncertified steps, and there the profile was a median 1.8e-4 and at the 90th
+    /// percentile 0.77% slower, at worst 8.7% (on coarse grids).
     pub fn uncertified_steps(&self) -> usize {
         self.uncertified
     }

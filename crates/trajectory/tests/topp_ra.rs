@@ -78,7 +78,8 @@ struct Compared {
 /// step is bounded by `K_{i+1}` (with `strict`, the SOCP test's rule: some limit active on every
 /// interval, the torque wherever the velocity is not). The traversal times: equal to 1e-6 when
 /// the greedy profile is certified optimal (the SOCP's profile must need no rescaling);
-/// otherwise ours is not below the SOCP optimum and within 5e-3 of it.
+/// otherwise ours is not below the SOCP optimum and within 5e-3 of it (on these seeded problems;
+/// see [`compare_with_gap`]).
 fn compare(
     robot: &Robot,
     d: &PathDynamics,
@@ -86,6 +87,19 @@ fn compare(
     options: &ToppOptions,
     label: &str,
     strict: bool,
+) -> Compared {
+    compare_with_gap(robot, d, limits, options, label, strict, 5e-3)
+}
+
+/// [`compare`] with `max_gap` for the uncertified profiles' excess over the optimum.
+fn compare_with_gap(
+    robot: &Robot,
+    d: &PathDynamics,
+    limits: &ToppLimits,
+    options: &ToppOptions,
+    label: &str,
+    strict: bool,
+    max_gap: f64,
 ) -> Compared {
     let mut planner = ReachabilityPlanner::new();
     let ours = planner.solve(d, limits, options).unwrap();
@@ -116,6 +130,10 @@ fn compare(
     let (torque, accel) = worst_ratios(robot, d, &ours, limits, scheme);
     assert!(torque <= 1.0 + 1e-9, "{label}: torque ratio {torque}");
     assert!(accel <= 1.0 + 1e-9, "{label}: acceleration ratio {accel}");
+    // the SOCP's profile too: it is the oracle, and a shorter infeasible one would pass as one
+    let (torque, accel) = worst_ratios(robot, d, &socp, limits, scheme);
+    assert!(torque <= 1.0 + 1e-9, "{label}: SOCP torque ratio {torque}");
+    assert!(accel <= 1.0 + 1e-9, "{label}: SOCP acceleration ratio {accel}");
     let mut switches = 0;
     for (k, u) in ours.usage(d, limits, scheme).iter().enumerate() {
         assert!(u.torque <= 1.0 + 1e-9, "{label}, interval {k}: torque {}", u.torque);
@@ -155,7 +173,7 @@ fn compare(
     } else {
         // the greedy step overshoots where a row decreases with x_i (see topp_ra's "Optimality")
         assert!(
-            rel > -1e-6 && rel < 5e-3,
+            rel > -1e-6 && rel < max_gap,
             "{label}: {uncertified} uncertified steps, rel {rel:.3e}"
         );
     }
@@ -297,6 +315,34 @@ fn random_paths_match_the_socp() {
          {uncertified} uncertified (ours slower)"
     );
     assert!(exact >= 12, "{exact}");
+}
+
+/// 400 more random problems (seed 7), in release: `cargo test --release -p kinesight-trajectory
+/// --test topp_ra -- --ignored`. Everything of [`compare`] except the gap bound: an
+/// uncertified greedy profile can be far from the optimum on a coarse grid (measured: 183 of the
+/// 400 uncertified, a median gap of 1.8e-4, the 90th percentile 0.77%, at worst 8.7%).
+#[test]
+#[ignore = "long: 400 problems, run in release"]
+fn many_random_paths_match_the_socp() {
+    let robot = description::load("puma560").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut gaps = Vec::new();
+    for case in 0..400 {
+        let (d, limits, options, label) = random_problem(&mut rng, &robot, case);
+        let c = compare_with_gap(&robot, &d, &limits, &options, &label, false, 1.0);
+        if c.uncertified > 0 {
+            gaps.push(c.rel);
+        }
+    }
+    gaps.sort_by(f64::total_cmp);
+    let at = |q: f64| gaps.get(((gaps.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(0.0);
+    println!(
+        "{} of 400 with uncertified steps: gap median {:.2e}, p90 {:.2e}, max {:.2e}",
+        gaps.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0)
+    );
 }
 
 #[test]
