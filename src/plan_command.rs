@@ -1,7 +1,7 @@
 //! `kinesight plan`: a joint-space trajectory for a robot, point to point or time-optimal along
 //! a path through via points, printed as its duration and samples (text or JSON), and with
 //! `--rrd`/`--spawn`/`--connect` streamed to rerun (the robot's links at every sample, the
-//! tool's path, joint positions, velocities and accelerations).
+//! tool's path, joint positions, velocities, accelerations and torques).
 //!
 //! ```text
 //! kinesight plan --robot rx90 --goal 0.5,-0.3,1.0,0,0.8,0 --profile jerk-limited --rate 100
@@ -11,7 +11,7 @@
 //! ```
 
 use anyhow::{Context, bail};
-use kinesight_robot::{Robot, description};
+use kinesight_robot::{DynamicsOptions, Robot, description};
 use kinesight_trajectory::otg::{self, DofLimits, DofState, OtgInput};
 use kinesight_trajectory::ptp::{KinematicLimits, PointToPoint};
 use kinesight_trajectory::sample::sample_uniform;
@@ -225,16 +225,20 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         }
     };
     let samples = sample_uniform(trajectory.as_ref(), args.rate)?;
+    let torques = sample_torques(&robot, &samples)?;
     if let Some(options) = args.rerun.options_if_asked() {
-        log(&robot, &samples, &options).context("streaming to rerun")?;
+        log(&robot, &samples, &torques, &options).context("streaming to rerun")?;
     }
     let profile = clap::ValueEnum::to_possible_value(&args.profile)
         .map_or_else(|| format!("{:?}", args.profile), |v| v.get_name().to_string());
     if args.json {
         let rows: Vec<_> = samples
             .iter()
-            .map(|(t, s): &(f64, JointSample)| {
-                json!({ "t": t, "q": s.position, "qd": s.velocity, "qdd": s.acceleration })
+            .zip(&torques)
+            .map(|((t, s), tau): (&(f64, JointSample), &Vec<f64>)| {
+                json!({
+                    "t": t, "q": s.position, "qd": s.velocity, "qdd": s.acceleration, "tau": tau
+                })
             })
             .collect();
         let out = json!({
@@ -348,10 +352,32 @@ fn time_optimal_solution(
     Ok((solution, report))
 }
 
+/// The joint torques each sample needs: the inverse dynamics with gravity and rotor inertia,
+/// without friction (what `--max-torque` bounds).
+fn sample_torques(robot: &Robot, samples: &[(f64, JointSample)]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let options = DynamicsOptions { gravity: true, friction: false, rotor_inertia: true };
+    let mut data = robot.dynamics_data();
+    samples
+        .iter()
+        .map(|(_, s)| {
+            let tau = robot.inverse_dynamics(
+                &s.position,
+                &s.velocity,
+                &s.acceleration,
+                None,
+                options,
+                &mut data,
+            )?;
+            Ok(tau.as_slice().to_vec())
+        })
+        .collect()
+}
+
 /// Streams the samples: `frame` = sample number, `sim_time` = its time.
 fn log(
     robot: &Robot,
     samples: &[(f64, JointSample)],
+    torques: &[Vec<f64>],
     options: &kinesight_pipeline::viz::RecordingOptions,
 ) -> anyhow::Result<()> {
     use kinesight_pipeline::viz::{Color, Recording, RobotView, Track3, paths};
@@ -366,12 +392,13 @@ fn log(
         (paths::JOINT_POSITIONS, "q"),
         (paths::JOINT_VELOCITIES, "qd"),
         (JOINT_ACCELERATIONS, "qdd"),
+        (paths::JOINT_TORQUES, "tau"),
     ] {
         let names: Vec<String> = (1..=n).map(|j| format!("{symbol}_{j}")).collect();
         rec.log_series_names(path, &names)?;
     }
     let mut tool_path = Track3::new(TOOL_PATH, Color::PATH);
-    for (k, (t, s)) in samples.iter().enumerate() {
+    for (k, ((t, s), tau)) in samples.iter().zip(torques).enumerate() {
         rec.set_time(k as u64, *t)?;
         view.log(&rec, &s.position)?;
         tool_path.push(&view.kinematics().world_from_tool);
@@ -379,6 +406,7 @@ fn log(
         rec.log_scalars(paths::JOINT_POSITIONS, &s.position)?;
         rec.log_scalars(paths::JOINT_VELOCITIES, &s.velocity)?;
         rec.log_scalars(JOINT_ACCELERATIONS, &s.acceleration)?;
+        rec.log_scalars(paths::JOINT_TORQUES, tau)?;
     }
     rec.finish()?;
     Ok(())

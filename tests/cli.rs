@@ -169,6 +169,8 @@ fn plan_time_optimal_gives_toppra_s_time_with_both_solvers() {
         "6.5,6.5,6.5,4.5,4.5,4.5",
         "--max-acceleration",
         "1e6",
+        "--rate",
+        "1000",
         "--json",
     ];
     for solver in ["socp", "reachability"] {
@@ -192,6 +194,14 @@ fn plan_time_optimal_gives_toppra_s_time_with_both_solvers() {
             assert!((a - b).abs() < 1e-9, "{last}");
         }
         assert!(numbers(&last["qd"]).iter().all(|v| v.abs() < 1e-9), "{last}");
+        // the sampled torques (1 kHz) reach the limits; between grid points, where s'' is
+        // constant and the path is not, they may pass them slightly (0.43% measured)
+        let limits = [97.6, 186.4, 89.4, 24.2, 20.1, 21.3];
+        let worst = samples
+            .iter()
+            .flat_map(|s| numbers(&s["tau"]).into_iter().zip(limits).map(|(t, l)| t.abs() / l))
+            .fold(0.0, f64::max);
+        assert!(worst > 0.99 && worst < 1.01, "{solver}: torque / limit up to {worst}");
     }
 }
 
@@ -234,7 +244,9 @@ fn plan_streams_the_robot_to_rerun() {
     let samples = v["samples"].as_array().unwrap().len();
     rerun_rrd(&["verify", &rrd]);
     let printed = rerun_rrd(&["print", &rrd]);
-    for entity in ["/world/robot/link_6", "/world/tool_path", "/plots/joints/qdd"] {
+    for entity in
+        ["/world/robot/link_6", "/world/tool_path", "/plots/joints/qdd", "/plots/joints/tau"]
+    {
         assert!(printed.contains(entity), "{entity} not in the recording:\n{printed}");
     }
     assert!(samples > 10, "{samples}");
