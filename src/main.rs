@@ -44,7 +44,8 @@ enum Command {
     /// The vision-then-force scenario: IBVS onto a plate, then press 10 N while sliding 5 cm
     /// (hybrid force/position control), streamed to rerun.
     Press(press_command::PressArgs),
-    /// Plan a joint trajectory to a goal (quintic, trapezoidal, smoothed or jerk-limited).
+    /// Plan a joint trajectory to a goal (quintic, trapezoidal, smoothed, jerk-limited, double-S, or
+    /// time-optimal under torque limits along a path through via points).
     Plan(plan_command::PlanArgs),
 }
 
