@@ -26,10 +26,11 @@
 //! velocity-limited stretch `b_k = xmax_k` is a constant. The reachability analysis of
 //! [`crate::topp_ra`] (tens of microseconds) gives a profile at or near the optimum (the optimum
 //! itself where it is certified; over 400 random Puma paths otherwise a median 2e-4 and at worst
-//! 9% slower, on coarse grids), so the first SOCP gets only the row sides within a normalised
-//! slack of 0.1 of their bound on that profile, and takes the points where it sits on its velocity bound as constants (their `b`,
-//! `c` and, between two of them, `d` leave the problem). On the Puma benchmark path that is 87
-//! of 2376 row sides and 130 of 295 variables. The result is certified for the full problem:
+//! 9% slower, on coarse grids). So the first SOCP gets only the row sides within a normalised
+//! slack of 0.1 of their bound on that profile, and takes the points where it sits on its
+//! velocity bound as constants (their `b`, `c` and, between two of them, `d` leave the
+//! problem). On the Puma benchmark path that is 87 of 2376 row sides and 130 of 295 variables.
+//! The result is certified for the full problem:
 //! - every left-out row holds (the optimum of a relaxation that is feasible is optimal);
 //! - every fixed point's velocity bound has a non-negative multiplier, computed from the KKT
 //!   stationarity in `b_k` with clarabel's row duals (so the restriction lost nothing).
