@@ -501,6 +501,15 @@ mod tests {
         robot
     }
 
+    /// The controller both tests use: kp 100, kv 20, psi 5, unit adaptation gains, rotor floor
+    /// 1e-4.
+    fn controller(robot: &Robot, layout: RegressorLayout) -> AdaptiveComputedTorque {
+        let n = robot.dof();
+        let p = n * layout.per_joint();
+        let (kp, kv, psi) = (vec![100.0; n], vec![20.0; n], vec![5.0; n]);
+        AdaptiveComputedTorque::new(robot, layout, &kp, &kv, &psi, &vec![1.0; p], 1e-4).unwrap()
+    }
+
     /// `Phi^T z` from the one forward pass equals the full regressor's transpose times z
     /// (kinesight-robot's `Robot::regressor`, itself checked against inverse dynamics there).
     #[test]
@@ -508,17 +517,7 @@ mod tests {
         let layout = RegressorLayout { rotor_inertia: true, friction: true, offset: true };
         for robot in [description::load("puma560").unwrap(), mixed_robot()] {
             let n = robot.dof();
-            let p = n * layout.per_joint();
-            let mut ctl = AdaptiveComputedTorque::new(
-                &robot,
-                layout,
-                &vec![100.0; n],
-                &vec![20.0; n],
-                &vec![5.0; n],
-                &vec![1.0; p],
-                1e-4,
-            )
-            .unwrap();
+            let mut ctl = controller(&robot, layout);
             let mut data = robot.dynamics_data();
             let mut w = robot.regressor_matrix(layout);
             let mut worst = 0.0f64;
@@ -552,16 +551,7 @@ mod tests {
         for robot in [description::load("puma560").unwrap(), mixed_robot()] {
             let n = robot.dof();
             let p = n * layout.per_joint();
-            let mut ctl = AdaptiveComputedTorque::new(
-                &robot,
-                layout,
-                &vec![100.0; n],
-                &vec![20.0; n],
-                &vec![5.0; n],
-                &vec![1.0; p],
-                1e-4,
-            )
-            .unwrap();
+            let mut ctl = controller(&robot, layout);
             let options = ctl.options;
             let mut data = robot.dynamics_data();
             let (mut accepted, mut tightest) = (0, f64::INFINITY);
