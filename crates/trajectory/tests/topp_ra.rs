@@ -23,6 +23,9 @@ use common::topp_problems::{
 };
 
 const ACTIVE: f64 = 1.0 - 1e-6;
+/// The largest excess of an uncertified greedy profile over the optimum on the seeded problems
+/// of these tests (measured 2.75e-3; not a bound in general).
+const SEEDED_GAP: f64 = 5e-3;
 
 /// The largest |tau_j| / tau_max_j and |qdd_j| / a_max_j over the constraint points of the scheme,
 /// from the robot's inverse dynamics (not from the path coefficients the solvers used).
@@ -78,21 +81,9 @@ struct Compared {
 /// step is bounded by `K_{i+1}` (with `strict`, the SOCP test's rule: some limit active on every
 /// interval, the torque wherever the velocity is not). The traversal times: equal to 1e-6 when
 /// the greedy profile is certified optimal (the SOCP's profile must need no rescaling);
-/// otherwise ours is not below the SOCP optimum and within 5e-3 of it (on these seeded problems;
-/// see [`compare_with_gap`]).
+/// otherwise ours is not below the SOCP optimum and within `max_gap` of it ([`SEEDED_GAP`] on
+/// the seeded problems; see [`many_random_paths_match_the_socp`]).
 fn compare(
-    robot: &Robot,
-    d: &PathDynamics,
-    limits: &ToppLimits,
-    options: &ToppOptions,
-    label: &str,
-    strict: bool,
-) -> Compared {
-    compare_with_gap(robot, d, limits, options, label, strict, 5e-3)
-}
-
-/// [`compare`] with `max_gap` for the uncertified profiles' excess over the optimum.
-fn compare_with_gap(
     robot: &Robot,
     d: &PathDynamics,
     limits: &ToppLimits,
@@ -193,7 +184,15 @@ fn one_joint_bang_bang_is_exact() {
         assert!((u - expected).abs() < 1e-9, "interval {k}: s'' = {u} vs {expected}");
     }
     let limits = ToppLimits { max_velocity: Some(vec![0.8]), ..limits };
-    let c = compare(&robot, &d, &limits, &ToppOptions::default(), "one joint, velocity", true);
+    let c = compare(
+        &robot,
+        &d,
+        &limits,
+        &ToppOptions::default(),
+        "one joint, velocity",
+        true,
+        SEEDED_GAP,
+    );
     assert_eq!(c.uncertified, 0);
 }
 
@@ -204,7 +203,7 @@ fn puma_matches_the_socp_in_both_schemes() {
     for scheme in [Discretization::Interpolation, Discretization::Collocation] {
         let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
         let Compared { ours, socp, rel, uncertified, .. } =
-            compare(&robot, &d, &puma_limits(Some(1.0)), &options, "puma", true);
+            compare(&robot, &d, &puma_limits(Some(1.0)), &options, "puma", true, SEEDED_GAP);
         assert_eq!(uncertified, 0);
         assert!(rel.abs() < 1e-6);
         println!(
@@ -252,7 +251,7 @@ fn velocity_limited_torque_limited_and_acceleration_limited() {
     ] {
         for scheme in [Discretization::Interpolation, Discretization::Collocation] {
             let options = ToppOptions { discretization: scheme, ..ToppOptions::default() };
-            let c = compare(&robot, d, &limits, &options, label, false);
+            let c = compare(&robot, d, &limits, &options, label, false, SEEDED_GAP);
             let usage = c.ours.usage(d, &limits, scheme);
             let on_velocity = usage.iter().filter(|u| u.velocity > ACTIVE).count();
             let on_accel = usage.iter().filter(|u| u.acceleration > ACTIVE).count();
@@ -283,7 +282,8 @@ fn velocity_limited_torque_limited_and_acceleration_limited() {
     }
     // moving start and end
     let options = ToppOptions { start_speed: 0.4, end_speed: 0.7, ..ToppOptions::default() };
-    let c = compare(&robot, &puma, &puma_limits(Some(1.0)), &options, "moving ends", true);
+    let c =
+        compare(&robot, &puma, &puma_limits(Some(1.0)), &options, "moving ends", true, SEEDED_GAP);
     assert!(c.uncertified == 0 && c.rel.abs() < 1e-6);
 }
 
@@ -294,7 +294,7 @@ fn random_paths_match_the_socp() {
     let (mut exact, mut uncertified, mut worst) = (0, 0, 0.0_f64);
     for case in 0..20 {
         let (d, limits, options, label) = random_problem(&mut rng, &robot, case);
-        let c = compare(&robot, &d, &limits, &options, &label, false);
+        let c = compare(&robot, &d, &limits, &options, &label, false, SEEDED_GAP);
         println!(
             "{label}: T = {:.9} s, SOCP {:.9} s (rescaled by {:.2e}), relative {:+.2e}, {} uncertified steps",
             c.ours.duration,
@@ -329,7 +329,7 @@ fn many_random_paths_match_the_socp() {
     let mut gaps = Vec::new();
     for case in 0..400 {
         let (d, limits, options, label) = random_problem(&mut rng, &robot, case);
-        let c = compare_with_gap(&robot, &d, &limits, &options, &label, false, 1.0);
+        let c = compare(&robot, &d, &limits, &options, &label, false, 1.0);
         if c.uncertified > 0 {
             gaps.push(c.rel);
         }
