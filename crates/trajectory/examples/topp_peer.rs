@@ -4,7 +4,9 @@
 //! TOPP-RA comparison (`benches/peer/compare_toppra.py`).
 //!
 //! `cargo run --release -p kinesight-trajectory --example topp_peer -- OUT.txt [interpolation|collocation]`
-//! (environment: `KT_POINTS` grid points, `KT_VELOCITY_SCALE` velocity limits scale, `TOPP_TOLERANCE`)
+//! (environment: `KT_POINTS` grid points, `KT_VELOCITY_SCALE` velocity limits scale, `TOPP_TOLERANCE`;
+//! `KT_RANDOM_CASE=N`: instead, random problem N of `many_random_paths_match_the_socp` (seed 7)
+//! without its acceleration limits, which the toppra script does not pass on)
 
 #![allow(clippy::needless_range_loop)] // index loops read more clearly in these checks
 
@@ -26,17 +28,37 @@ fn main() {
         _ => Discretization::Interpolation,
     };
     let robot = description::load("puma560").expect("puma560");
-    let path = topp_problems::puma_path();
-    // KT_VELOCITY_SCALE scales the velocity limits (1.5: the torque limits bind everywhere)
-    let velocity_scale: f64 =
-        std::env::var("KT_VELOCITY_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
-    let limits = topp_problems::puma_limits(Some(velocity_scale));
-    let (torque, velocity) = (&limits.max_torque, limits.max_velocity.as_ref().unwrap());
+    let random_case: Option<usize> =
+        std::env::var("KT_RANDOM_CASE").ok().and_then(|v| v.parse().ok());
+    let (path, limits, default_points) = match random_case {
+        Some(case) => {
+            use rand::SeedableRng;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut problem = None;
+            for k in 0..=case {
+                problem = Some(topp_problems::random_path(&mut rng, k));
+            }
+            let (path, points, mut limits, _, label) = problem.unwrap();
+            limits.max_acceleration = None;
+            println!("{label}, without acceleration limits");
+            (path, limits, points)
+        }
+        None => {
+            // KT_VELOCITY_SCALE scales the velocity limits (1.5: the torque limits bind
+            // everywhere)
+            let velocity_scale: f64 =
+                std::env::var("KT_VELOCITY_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
+            (topp_problems::puma_path(), topp_problems::puma_limits(Some(velocity_scale)), 100)
+        }
+    };
+    let torque = &limits.max_torque;
+    let velocity = limits.max_velocity.clone().unwrap_or_else(|| vec![f64::INFINITY; 6]);
     let tolerance =
         std::env::var("TOPP_TOLERANCE").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-9);
     let options = ToppOptions { discretization: scheme, tolerance, ..ToppOptions::default() };
     let runs = 30;
-    let points: usize = std::env::var("KT_POINTS").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let points: usize =
+        std::env::var("KT_POINTS").ok().and_then(|v| v.parse().ok()).unwrap_or(default_points);
     let (mut t_dyn, mut t_solve) = (Vec::new(), Vec::new());
     let mut result = None;
     for _ in 0..runs {

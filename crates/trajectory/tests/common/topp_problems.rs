@@ -44,12 +44,20 @@ pub fn random_problem(
     robot: &Robot,
     case: usize,
 ) -> (PathDynamics, ToppLimits, ToppOptions, String) {
+    let (path, points, limits, options, label) = random_path(rng, case);
+    (PathDynamics::compute(robot, &path, points).unwrap(), limits, options, label)
+}
+
+/// [`random_problem`] before the path dynamics: the path and the number of grid points.
+pub fn random_path(
+    rng: &mut impl Rng,
+    case: usize,
+) -> (SplinePath, usize, ToppLimits, ToppOptions, String) {
     let waypoints: Vec<Vec<f64>> = (0..rng.random_range(2..6))
         .map(|_| (0..6).map(|_| rng.random_range(-1.5..1.5)).collect())
         .collect();
     let path = SplinePath::through(&waypoints).unwrap();
     let points = rng.random_range(30..160);
-    let d = PathDynamics::compute(robot, &path, points).unwrap();
     let torque_scale = rng.random_range(0.8..1.5);
     let limits = ToppLimits {
         max_torque: PUMA_TORQUE.iter().map(|t| t * torque_scale).collect(),
@@ -67,7 +75,7 @@ pub fn random_problem(
     };
     let options = ToppOptions { discretization, ..ToppOptions::default() };
     let label = format!("case {case} ({points} points, {discretization:?})");
-    (d, limits, options, label)
+    (path, points, limits, options, label)
 }
 
 /// A single vertical-axis joint of inertia 0.8 kg m² moved from 0.2 to 1.7 rad (path
