@@ -98,13 +98,8 @@ fn bad_input_fails_with_a_clear_message() {
 /// `kinesight detect` on ViSP's AprilTag.png: 12 tags 36h11, with both backends.
 #[test]
 fn detect_finds_the_twelve_tags() {
-    let root = std::env::var("KINESIGHT_TESTDATA")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata").into());
-    let image = format!("{root}/visp-images-apriltag/AprilTag/AprilTag.png");
-    if !std::path::Path::new(&image).exists() {
-        eprintln!("SKIPPED: test data not found at {image}; set KINESIGHT_TESTDATA");
-        return;
-    }
+    let Some(dir) = kinesight_testkit::testdata("visp-images-apriltag/AprilTag") else { return };
+    let image = dir.join("AprilTag.png").display().to_string();
     for backend in ["c", "kornia"] {
         let v = json(&["detect", &image, "--family", "36h11", "--backend", backend, "--json"]);
         let tags = v["images"][0]["tags"].as_array().unwrap();
@@ -335,13 +330,8 @@ fn run_records_a_dataset_that_replays() {
 
 #[test]
 fn calibrate_reproduces_the_opencv_sample_camera() {
-    let data = std::env::var("KINESIGHT_TESTDATA")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata").into());
-    let pattern = format!("{data}/opencv-samples-calib/left*.jpg");
-    if !std::path::Path::new(&data).join("opencv-samples-calib").exists() {
-        eprintln!("SKIPPED: {data}/opencv-samples-calib is absent (set KINESIGHT_TESTDATA)");
-        return;
-    }
+    let Some(dir) = kinesight_testkit::testdata("opencv-samples-calib") else { return };
+    let pattern = format!("{}/left*.jpg", dir.display());
     let v =
         json(&["calibrate", "--images", &pattern, "--board", "9x6", "--square", "0.025", "--json"]);
     let fx = v["fx"].as_f64().unwrap();

@@ -15,19 +15,7 @@ use kinesight_camera::{
 use nalgebra::{Matrix3, Matrix3x4};
 
 fn testdata() -> Option<PathBuf> {
-    let dir = std::env::var_os("KINESIGHT_TESTDATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/testdata"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "test data folder {} is absent: set KINESIGHT_TESTDATA to ../shared/testdata; \
-             skipping the real-data checks",
-            dir.display()
-        );
-        None
-    }
+    kinesight_testkit::testdata("")
 }
 
 fn shipped_path(name: &str) -> PathBuf {

@@ -3,11 +3,8 @@
 //! global allocator, per thread, checks it.
 
 use kinesight_camera::{Camera, Distortion, Fisheye, Intrinsics, RadialTangential};
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use nalgebra::Point3;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn the_counter_counts() {

@@ -1,7 +1,7 @@
 //! Free-space laws: decentralized PID against Routh's condition, sliding mode's reaching time
 //! and decay, twisting, adaptive computed torque (Craig-Hsu-Sastry) and the actuator layer.
 
-mod common;
+use crate::common;
 
 use kinesight_control::joint::JointReference;
 use kinesight_control::{

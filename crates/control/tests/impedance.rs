@@ -2,7 +2,7 @@
 //! residual `M_d Edd + D_d Edot + K_d E - F` stays at round-off along a run under an external
 //! wrench (both the joint-space [5.35] and the corrected Cartesian form); the two forms agree.
 
-mod common;
+use crate::common;
 
 use kinesight_control::{
     CartesianTarget, ExplicitImpedance, ImpedanceForm, ImpedanceParameters, jdot_qd,

@@ -12,10 +12,7 @@ use kinesight_control::joint::{
     TrackingStats, VelocityTracker,
 };
 use kinesight_robot::{DynamicsOptions, JointType, LinkInertia, MdhParameters, Robot, description};
-use kinesight_testkit::{CountingAllocator, allocations};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use kinesight_testkit::allocations;
 
 /// The digest's vertical prismatic joint (B.3): a mass `m` lifted along z_0 = -g direction.
 fn lift(mass: f64) -> Robot {

@@ -1,6 +1,6 @@
 //! Every control step allocates nothing once its workspace exists.
 
-mod common;
+use crate::common;
 
 use common::laws::LawSettings;
 use kinesight_control::joint::JointReference;
@@ -12,11 +12,8 @@ use kinesight_control::{
 use kinesight_robot::dynamics::RegressorLayout;
 use kinesight_robot::{DynamicsOptions, description};
 use kinesight_spatial::Pose;
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use nalgebra::Vector6;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn control_steps_do_not_allocate() {

@@ -4,7 +4,7 @@
 //! differences; the exact-model closed loop against the analytic critically damped error;
 //! redundant (Panda) and singular (Puma, wrist) cases through the pseudo-inverse.
 
-mod common;
+use crate::common;
 
 use kinesight_control::{CartesianGains, CartesianTarget, OperationalSpaceController, jdot_qd};
 use kinesight_robot::{DynamicsOptions, Frame, description};

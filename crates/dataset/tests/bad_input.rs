@@ -2,7 +2,7 @@
 //! a dataset without a camera file is refused, saying what is missing; malformed `frames.csv`
 //! rows are refused with the file, the line and the column.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! SOURCE.txt): read in place through the importer and after a one-time conversion; every tag
 //! ViSP detected is found in every frame with corners within 0.5 px of ViSP's.
 
-mod common;
+use crate::common;
 
 use kinesight_dataset::visp_rbt::{self, VispRbtSequence};
 use kinesight_dataset::{

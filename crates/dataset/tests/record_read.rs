@@ -1,7 +1,7 @@
 //! Record a dataset, read it back: frames byte-identical, CSV values exact, camera identical; a
 //! recording cut short keeps every frame written; the recorder refuses bad input.
 
-mod common;
+use crate::common;
 
 use kinesight_camera::Camera;
 use kinesight_dataset::{

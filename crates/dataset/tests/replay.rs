@@ -2,7 +2,7 @@
 //! its ground truth; replay finds the same detections as detecting on the frames directly, with
 //! corners and poses matching the ground truth; the JSON log says what the reports say.
 
-mod common;
+use crate::common;
 
 use kinesight_camera::{Camera, Intrinsics};
 use kinesight_dataset::{

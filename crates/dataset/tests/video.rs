@@ -3,7 +3,7 @@
 //! for this sequence); timestamps follow the frame rate; what a video replay records replays
 //! identically as a dataset; bad sources and frame sizes are reported by name.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;

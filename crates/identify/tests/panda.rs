@@ -27,16 +27,8 @@ const LAYOUT: RegressorLayout =
     RegressorLayout { rotor_inertia: false, friction: true, offset: true };
 
 fn testdata() -> Option<PathBuf> {
-    let root = std::env::var_os("KINESIGHT_TESTDATA").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/testdata"))
-    });
-    let folder = root.join("franka-panda-dynident");
-    if folder.join("matlab").is_dir() {
-        Some(folder)
-    } else {
-        eprintln!("test data not found at {}, set KINESIGHT_TESTDATA (skipping)", folder.display());
-        None
-    }
+    let matlab = kinesight_testkit::testdata("franka-panda-dynident/matlab")?;
+    matlab.parent().map(PathBuf::from)
 }
 
 fn panda() -> Robot {

@@ -7,11 +7,8 @@ use kinesight_robot::igm::Rx90Igm;
 use kinesight_robot::ik::{Damping, IkOptions, IkSolver};
 use kinesight_robot::ikm::{InverseKinematics, PseudoInverse, joint_limit_gradient, solve_regular};
 use kinesight_robot::{Frame, description};
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use nalgebra::Vector6;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn the_counter_counts() {

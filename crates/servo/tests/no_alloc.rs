@@ -12,11 +12,8 @@ use kinesight_servo::{
     KalmanVelocityEstimator, Selection, ServoTask,
 };
 use kinesight_spatial::{Pose, Twist, pose_from_translation_theta_u};
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use nalgebra::{DVector, Vector3};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn the_counter_counts() {

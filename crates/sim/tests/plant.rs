@@ -12,11 +12,8 @@ use kinesight_sim::plant::{
     HardStops, Integrator, LimitContact, Payload, Plant, PlantConfig, PlantError,
 };
 use kinesight_sim::robot::{JointCommand, Robot, SimulatedRobot};
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use nalgebra::{DVector, Vector3};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// A swing of the Puma 560 about its hanging rest configuration (q2 ~ -1.60, q3 ~ -1.52), free
 /// (zero torque, no friction): 1.7 J of motion above the rest potential, no joint limit reached.

@@ -13,15 +13,12 @@ use kinesight_sim::render::{
     Stripe, Target, TargetKind,
 };
 use kinesight_spatial::{Pose, Rotation};
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use kinesight_vision::moments::{Connectivity, Polarity, connected_components, region_moments};
 use kinesight_vision::{CTagDetector, DetectorConfig, GrayImage, TagDetector, TagFamily};
 use nalgebra::{Point2, Point3, Translation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn pinhole() -> Camera {
     Camera::pinhole(Intrinsics::new(600.0, 600.0, 320.0, 240.0), 640, 480).unwrap()

@@ -1,7 +1,7 @@
 //! The theta-u interaction matrix L_omega [6.46] (sign corrected), its inverse [6.47], [6.48],
 //! its determinant, and the finite-difference oracle.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

@@ -1,7 +1,7 @@
 //! SE(3): exp/log round trips, exp_se3 against the 4x4 matrix exponential (and ViSP's
 //! vpExponentialMap::direct), twist integration, pose vectors and pose errors.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

@@ -1,6 +1,6 @@
 //! SO(3): skew/unskew, exp/log and theta-u round trips, including angles near 0 and near pi.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

@@ -1,7 +1,7 @@
 //! Twist and wrench transforms [6.6]: composition, inverse, the transport rule, the adjoint
 //! identity with the exponential map, wrench duality and power invariance.
 
-mod common;
+use crate::common;
 
 use common::*;
 use kinesight_spatial::{

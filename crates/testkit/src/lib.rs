@@ -62,7 +62,13 @@ pub fn allocations<R>(f: impl FnOnce() -> R) -> (usize, R) {
 
 /// A folder of the shared test data: `$KINESIGHT_TESTDATA/sub`, else
 /// `../shared/testdata/sub` beside the repository. `None` (after saying so on stderr) when it is
-/// absent, so tests can skip as OpenCV's do when their test-data path is not set.
+/// absent, so tests can skip as OpenCV's do when their test-data path is not set; under CI (`CI`
+/// set and not `false` or `0`) a missing folder panics instead, so that a test whose data is gone
+/// fails rather than passes.
+///
+/// # Panics
+///
+/// Under CI, when the folder is absent.
 pub fn testdata(sub: &str) -> Option<std::path::PathBuf> {
     let root =
         std::env::var_os("KINESIGHT_TESTDATA").map(std::path::PathBuf::from).unwrap_or_else(|| {
@@ -75,6 +81,12 @@ pub fn testdata(sub: &str) -> Option<std::path::PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
+        let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+        assert!(
+            !ci,
+            "test data {} not found under CI (set KINESIGHT_TESTDATA to the shared testdata folder)",
+            dir.display()
+        );
         eprintln!(
             "SKIPPED: test data {} not found (set KINESIGHT_TESTDATA to the shared testdata folder)",
             dir.display()

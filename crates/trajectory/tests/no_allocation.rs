@@ -1,8 +1,9 @@
-//! The online jerk-limited step allocates nothing: a counting global allocator sees no
+//! The online jerk-limited step allocates nothing: the counting global allocator sees no
 //! allocation over planning, replanning and continuing cycles once the generator exists. Nor
 //! does the reachability-analysis time-optimal parameterisation once its planner and output
 //! have held a problem of the size.
 
+use kinesight_testkit::allocations;
 use kinesight_trajectory::JointTrajectory;
 use kinesight_trajectory::otg::{
     DofLimits, DofState, JerkLimitedTrajectory, OnlineGenerator, OtgInput, OtgStatus, Planner,
@@ -11,42 +12,6 @@ use kinesight_trajectory::topp::{
     Discretization, PathDynamics, SplinePath, ToppLimits, ToppOptions,
 };
 use kinesight_trajectory::topp_ra::ReachabilityPlanner;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Only the test's own thread is counted (the harness allocates on its threads).
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn online_cycles_and_plans_do_not_allocate() {
@@ -62,24 +27,22 @@ fn online_cycles_and_plans_do_not_allocate() {
     // warm up: the first plan sizes every buffer
     generator.update(&inp, &mut next).unwrap();
     planner.plan(&inp, &mut traj).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    for k in 0..2000 {
-        if k % 100 == 0 {
-            // a new target every 100 cycles: a full replan
-            for (i, t) in inp.target.iter_mut().enumerate() {
-                t.position = ((k / 100 + i) as f64 * 0.37).sin();
+    let (count, ()) = allocations(|| {
+        for k in 0..2000 {
+            if k % 100 == 0 {
+                // a new target every 100 cycles: a full replan
+                for (i, t) in inp.target.iter_mut().enumerate() {
+                    t.position = ((k / 100 + i) as f64 * 0.37).sin();
+                }
             }
+            if generator.update(&inp, &mut next).unwrap() == OtgStatus::Working {
+                inp.current.copy_from_slice(&next);
+            }
+            planner.plan(&inp, &mut traj).unwrap();
+            std::hint::black_box(traj.duration());
         }
-        if generator.update(&inp, &mut next).unwrap() == OtgStatus::Working {
-            inp.current.copy_from_slice(&next);
-        }
-        planner.plan(&inp, &mut traj).unwrap();
-        std::hint::black_box(traj.duration());
-    }
-    COUNTING.with(|c| c.set(false));
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert_eq!(after - before, 0, "allocations in the online loop");
+    });
+    assert_eq!(count, 0, "allocations in the online loop");
     assert!(generator.replans() >= 20);
 }
 
@@ -110,24 +73,22 @@ fn reachability_plans_do_not_allocate() {
     let mut planner = ReachabilityPlanner::with_capacity(100, 6);
     // warm up: the first plan sizes the output
     let mut out = planner.solve(&problems[0], &limits[1], &ToppOptions::default()).unwrap();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
     let mut total = 0.0;
-    for k in 0..40 {
-        let options = ToppOptions {
-            discretization: if k % 2 == 0 {
-                Discretization::Interpolation
-            } else {
-                Discretization::Collocation
-            },
-            end_speed: if k % 3 == 0 { 0.3 } else { 0.0 },
-            ..ToppOptions::default()
-        };
-        planner.plan(&problems[k % 2], &limits[(k / 2) % 2], &options, &mut out).unwrap();
-        total += std::hint::black_box(out.duration);
-    }
-    COUNTING.with(|c| c.set(false));
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert_eq!(after - before, 0, "allocations in reachability plans");
+    let (count, ()) = allocations(|| {
+        for k in 0..40 {
+            let options = ToppOptions {
+                discretization: if k % 2 == 0 {
+                    Discretization::Interpolation
+                } else {
+                    Discretization::Collocation
+                },
+                end_speed: if k % 3 == 0 { 0.3 } else { 0.0 },
+                ..ToppOptions::default()
+            };
+            planner.plan(&problems[k % 2], &limits[(k / 2) % 2], &options, &mut out).unwrap();
+            total += std::hint::black_box(out.duration);
+        }
+    });
+    assert_eq!(count, 0, "allocations in reachability plans");
     assert!(total > 0.0);
 }

@@ -12,7 +12,7 @@ use kinesight_trajectory::topp::{
 };
 use kinesight_trajectory::{JointTrajectory, TrajectoryError};
 
-mod common;
+use crate::common;
 use common::topp_problems::{PUMA_TORQUE, PUMA_VELOCITY, one_joint_problem, puma_path};
 
 #[test]

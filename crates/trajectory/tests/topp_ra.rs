@@ -17,7 +17,7 @@ use kinesight_trajectory::topp_ra::{self, ReachabilityPlanner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-mod common;
+use crate::common;
 use common::topp_problems::{
     PUMA_TORQUE, PUMA_VELOCITY, one_joint_problem, puma_limits, puma_path, random_problem,
 };

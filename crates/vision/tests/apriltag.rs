@@ -1,6 +1,6 @@
 //! AprilTag detection on real and synthetic images with ground truth (../shared/testdata).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -3,7 +3,7 @@
 //! solver) on OpenCV's 13 left*.jpg sample views (left_intrinsics.yml). Views without a board
 //! are reported, not fatal.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 

@@ -1,7 +1,7 @@
 //! Hand-eye calibration: ViSP's synthetic cases (catchCalibHandEye.cpp) and the real Franka data
 //! of ViSP's tutorial (visp-calibration-handeye).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -6,18 +6,15 @@
 //! number of pixels, then both images box-averaged by `s`, differ by exactly `shift / s` pixels
 //! (each output pixel is the mean of the same original block).
 
-mod common;
+use crate::common;
 
 use kinesight_camera::Camera;
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use kinesight_vision::GrayImage;
 use kinesight_vision::klt::{CornerConfig, CornerDetector, KltConfig, KltTracker, LossReason};
 use nalgebra::{Point2, Vector2};
 use opencv::core::{Mat, Point2d, Vector};
 use opencv::prelude::*;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// `img` shifted by whole pixels (content moves by `-(dx, dy)`: output `(u, v)` is input
 /// `(u + dx, v + dy)`), then box-averaged by `s` (width and height divided by `s`, rounded

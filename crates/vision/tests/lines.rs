@@ -4,20 +4,17 @@
 //! line sequence and OpenCV's line samples (real images, no numeric ground truth: plausible
 //! counts, frame-to-frame consistency).
 
-mod common;
+use crate::common;
 
 use kinesight_camera::{Camera, Distortion, Intrinsics, RadialTangential};
 use kinesight_servo::Feature;
 use kinesight_servo::feature::LineFeature;
-use kinesight_testkit::{CountingAllocator, allocations};
+use kinesight_testkit::allocations;
 use kinesight_vision::GrayImage;
 use kinesight_vision::lines::{ImageLine, LineConfig, LineDetector, SegmentDetector};
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 const DARK: f64 = 50.0;
 const BRIGHT: f64 = 190.0;

@@ -1,7 +1,7 @@
 //! Region moments: the pixel sums of a rendered polygon against its exact (Green's theorem)
 //! moments, and blobs of a real image.
 
-mod common;
+use crate::common;
 
 use kinesight_vision::GrayImage;
 use kinesight_vision::moments::{Polarity, find_blobs, otsu_threshold, polygon_moments};

@@ -1,7 +1,7 @@
 //! Pose estimation: ViSP's testPose cases, both solutions of the planar ambiguity, RANSAC, the
 //! covariance against Monte Carlo, and tag poses on real images with ground truth.
 
-mod common;
+use crate::common;
 
 use kinesight_camera::Intrinsics;
 use kinesight_spatial::{Pose, pose_from_vector, pose_to_vector, theta_u};

@@ -64,11 +64,15 @@ fn main() -> ExitCode {
         Some("test") => test(&args[1..]),
         Some("bench") => bench(&args[1..]),
         Some("install") => install().map(|rerun| println!("rerun: {}", rerun.display())),
+        Some("layers") => check_layers(),
         _ => {
             eprintln!(
                 "usage: cargo xtask <command>\n\
                  \n  run [-- ARGS]   build in release mode and run `kinesight ARGS` (default: the main job)\
-                 \n  test [--no-lint] check formatting and lints, run every test\
+                 \n  test [--no-lint] [--timings]\
+                 \n                  check formatting, layering and lints, run every test (--timings:\
+                 \n                  cargo's build report in target/cargo-timings)\
+                 \n  layers          check that heavy dependencies stay in the crates that need them\
                  \n  bench [ARGS]    run the criterion benches (ARGS go to criterion) and the peer timings\
                  \n  install         install the system packages and the rerun viewer/CLI the workspace needs"
             );
@@ -118,10 +122,17 @@ fn install_apt(packages: &[&str]) -> Result {
         c.args(args).env("DEBIAN_FRONTEND", "noninteractive");
         c
     };
+    let started = Instant::now();
     status(apt(&["update", "-qq"]))?;
     let mut install = apt(&["install", "-y", "-qq", "--no-install-recommends"]);
     install.args(&missing);
-    status(install)
+    status(install)?;
+    eprintln!(
+        "xtask: installed {} Debian packages (and their dependencies) in {:.0} s",
+        missing.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 /// The venv's rerun, installed (`python3 -m venv`, then `pip install rerun-sdk==VERSION`) when
@@ -211,25 +222,186 @@ fn run(args: &[String]) -> Result {
     Ok(())
 }
 
-fn test(args: &[String]) -> Result {
-    let rerun = install()?;
-    let lint = !args.iter().any(|a| a == "--no-lint");
-    if lint {
-        let mut fmt = cargo();
-        fmt.args(["fmt", "--all", "--check"]);
-        status(fmt)?;
-        let mut clippy = cargo();
-        clippy.args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]);
-        status(clippy)?;
+/// The phases of a command with their wall times, printed at the end (also after a failure), so
+/// every CI log says where the time went.
+#[derive(Default)]
+struct Phases {
+    done: Vec<(&'static str, f64, bool)>,
+    started: Option<Instant>,
+}
+
+impl Phases {
+    fn run<T>(&mut self, name: &'static str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+        let started = Instant::now();
+        self.started.get_or_insert(started);
+        let result = f();
+        self.done.push((name, started.elapsed().as_secs_f64(), result.is_ok()));
+        result
     }
-    // Unit, integration and end-to-end tests, plus each bench run once in test mode so that
-    // benches cannot rot; then the documentation examples.
-    let mut tests = cargo();
-    with_rerun(tests.args(["test", "--workspace", "--all-targets"]), &rerun);
-    status(tests)?;
-    let mut doc = cargo();
-    with_rerun(doc.args(["test", "--workspace", "--doc"]), &rerun);
-    status(doc)
+
+    fn print(&self) {
+        eprintln!("\nxtask: phase times");
+        for (name, seconds, ok) in &self.done {
+            let mark = if *ok { "" } else { "  (failed)" };
+            eprintln!("xtask:   {name:<16} {:>8.1} s{mark}", seconds);
+        }
+        if let Some(started) = self.started {
+            eprintln!("xtask:   {:<16} {:>8.1} s", "total", started.elapsed().as_secs_f64());
+        }
+    }
+}
+
+fn test(args: &[String]) -> Result {
+    let lint = !args.iter().any(|a| a == "--no-lint");
+    let timings = args.iter().any(|a| a == "--timings");
+    let mut phases = Phases::default();
+    let result = test_phases(&mut phases, lint, timings);
+    phases.print();
+    result
+}
+
+/// `cargo xtask test`: install, format check, layering check, one build that also lints, the
+/// tests, the documentation examples.
+///
+/// Clippy runs inside the test build rather than as its own `cargo clippy`: `cargo clippy` checks
+/// every dependency in check mode (metadata only), a second pass over the whole tree that the test
+/// build cannot reuse. Here clippy-driver compiles the workspace's own crates (lints, then code, as
+/// `cargo clippy` does with `RUSTC_WORKSPACE_WRAPPER`) while the dependencies are compiled once,
+/// by rustc. Every target is built and linted: libraries, binaries, tests, examples and the
+/// criterion benches, which then run once in test mode so that they cannot rot.
+fn test_phases(phases: &mut Phases, lint: bool, timings: bool) -> Result {
+    let rerun = phases.run("install", install)?;
+    if lint {
+        phases.run("fmt", || {
+            let mut fmt = cargo();
+            fmt.args(["fmt", "--all", "--check"]);
+            status(fmt)
+        })?;
+    }
+    phases.run("layering", check_layers)?;
+    let build_name = if lint { "build + clippy" } else { "build" };
+    phases.run(build_name, || {
+        let mut build = cargo();
+        build.args(["test", "--workspace", "--all-targets", "--no-run"]);
+        if timings {
+            build.arg("--timings");
+        }
+        if lint {
+            with_clippy(&mut build)?;
+        }
+        ci_env(&mut build);
+        status(build)
+    })?;
+    phases.run("tests", || {
+        let mut tests = cargo();
+        tests.args(["test", "--workspace", "--all-targets"]);
+        if lint {
+            // the same units as the build: nothing is rebuilt
+            with_clippy(&mut tests)?;
+        }
+        with_rerun(ci_env(&mut tests), &rerun);
+        status(tests)
+    })?;
+    phases.run("doc tests", || {
+        let mut doc = cargo();
+        with_rerun(ci_env(doc.args(["test", "--workspace", "--doc"])), &rerun);
+        status(doc)
+    })
+}
+
+/// Under CI (`CI` set), no incremental compilation: a fresh clone rebuilds the workspace's crates
+/// anyway (their paths changed), and the incremental caches only cost time and disk there.
+fn ci_env(command: &mut Command) -> &mut Command {
+    if std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0") {
+        command.env("CARGO_INCREMENTAL", "0");
+    }
+    command
+}
+
+/// Makes a cargo build lint the workspace's crates as `cargo clippy -- -D warnings` would:
+/// clippy-driver (from the toolchain that runs this) wraps rustc for workspace members only, with
+/// the lint arguments `cargo clippy` would hand it.
+fn with_clippy(command: &mut Command) -> Result<&mut Command> {
+    let sysroot = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
+        .args(["--print", "sysroot"])
+        .output()
+        .map_err(|e| format!("cannot run rustc --print sysroot: {e}"))?;
+    let sysroot = String::from_utf8_lossy(&sysroot.stdout).trim().to_string();
+    let driver = Path::new(&sysroot).join("bin").join("clippy-driver");
+    if !driver.is_file() {
+        return Err(format!(
+            "{} not found: install clippy (`rustup component add clippy`), or run `cargo xtask \
+             test --no-lint`",
+            driver.display()
+        ));
+    }
+    command.env("RUSTC_WORKSPACE_WRAPPER", driver).env("CLIPPY_ARGS", CLIPPY_ARGS);
+    Ok(command)
+}
+
+/// `-D warnings` as cargo-clippy encodes its arguments for clippy-driver.
+const CLIPPY_ARGS: &str = "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__";
+
+/// Heavy dependencies (packages of `cargo tree -e normal`) that only some crates may have: OpenCV
+/// and the AprilTag C library (image processing), rerun (logging), a network stack.
+const HEAVY: &[&str] =
+    &["opencv", "rerun", "re_sdk", "tokio", "mio", "hyper", "reqwest", "zenoh", "tonic", "ureq"];
+
+/// The crates that may have heavy dependencies, and which. Every other workspace crate (a new one
+/// included) may have none, so that `cargo test -p kinesight-robot` stays a build of seconds.
+const HEAVY_ALLOWED: &[(&str, &[&str])] = &[
+    ("kinesight-vision", &["opencv"]),
+    // through vision: replay of video files and live cameras
+    ("kinesight-dataset", &["opencv"]),
+    // through vision: the closed-loop scenarios' perception still lives in sim
+    ("kinesight-sim", &["opencv"]),
+    ("kinesight-viz", &["rerun", "re_sdk", "tokio", "mio", "hyper", "reqwest", "tonic", "ureq"]),
+    ("kinesight-pipeline", HEAVY),
+    ("kinesight", HEAVY),
+];
+
+/// Fails when a workspace crate has a heavy dependency it is not allowed (`HEAVY_ALLOWED`), naming
+/// the crate and the dependency.
+fn check_layers() -> Result {
+    let members = cargo_tree(&["--workspace", "--depth", "0", "-e", "normal"])?;
+    let mut wrong = Vec::new();
+    let mut checked = 0;
+    for member in members.lines().filter_map(|l| l.split_whitespace().next()) {
+        if member.is_empty() || member == "kinesight-xtask" {
+            continue;
+        }
+        let allowed =
+            HEAVY_ALLOWED.iter().find(|(name, _)| *name == member).map_or(&[][..], |(_, a)| *a);
+        let tree = cargo_tree(&["--package", member, "-e", "normal"])?;
+        for package in tree.lines().filter_map(|l| l.split_whitespace().next()) {
+            if HEAVY.contains(&package) && !allowed.contains(&package) {
+                wrong.push(format!("{member} depends on {package}"));
+            }
+        }
+        checked += 1;
+    }
+    wrong.sort();
+    wrong.dedup();
+    if wrong.is_empty() {
+        eprintln!("xtask: layering: {checked} crates, no heavy dependency where none belongs");
+        Ok(())
+    } else {
+        Err(format!(
+            "layering: {} (heavy dependencies stay in the crates listed in xtask's HEAVY_ALLOWED)",
+            wrong.join("; ")
+        ))
+    }
+}
+
+/// `cargo tree ARGS` with one package name per line (no tree prefix, no duplicates marker).
+fn cargo_tree(args: &[&str]) -> Result<String> {
+    let mut tree = cargo();
+    tree.args(["tree", "--quiet", "--prefix", "none", "--format", "{p}"]).args(args);
+    let out = tree.output().map_err(|e| format!("cannot start {tree:?}: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("{tree:?} failed: {}", String::from_utf8_lossy(&out.stderr)));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
 fn bench(args: &[String]) -> Result {

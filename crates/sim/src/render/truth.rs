@@ -29,8 +29,8 @@ pub struct ImageLine {
     pub endpoints: [Point2<f64>; 2],
 }
 
-/// The ground truth of one target.
-#[derive(Debug, Clone, PartialEq)]
+/// The ground truth of one target (the default: identity pose, nothing seen).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TargetTruth {
     /// The target's pose in the camera frame.
     pub camera_from_target: Pose,
@@ -52,20 +52,6 @@ pub struct TargetTruth {
     /// with distortion they are those of the boundary sampled at 1024 points (a dot) or 64 per
     /// edge (a polygon), projected. `None` when a region does not project entirely.
     pub regions: Vec<Option<Moments>>,
-}
-
-impl Default for TargetTruth {
-    fn default() -> Self {
-        Self {
-            camera_from_target: Pose::identity(),
-            facing: false,
-            points: Vec::new(),
-            points_in_image: false,
-            centre: None,
-            lines: Vec::new(),
-            regions: Vec::new(),
-        }
-    }
 }
 
 /// The ground truth of a frame.
