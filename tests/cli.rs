@@ -483,13 +483,24 @@ fn run_streams_to_a_running_viewer() {
     let saved = dir.join("received.rrd");
     // a free port: bind port 0, note it, let it go
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let mut server = Command::new(rerun())
+    let mut server = Command::new(rerun());
+    server
         .args(["--port", &port.to_string(), "--save"])
         .arg(&saved)
         .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("rerun --save starts");
+        .stderr(std::process::Stdio::null());
+    // SIGINT stops the server, sent to its own process group: the Python launcher of the rerun
+    // CLI and the server it runs both get it, as from a terminal's Ctrl-C. A command started in
+    // the background by a shell inherits SIGINT ignored, which Python keeps: restore the default.
+    std::os::unix::process::CommandExt::process_group(&mut server, 0);
+    // SAFETY: signal() is async-signal-safe; the closure touches nothing else.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(&mut server, || {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let mut server = server.spawn().expect("rerun --save starts");
     let listening = (0..100).any(|_| {
         std::thread::sleep(std::time::Duration::from_millis(100));
         std::net::TcpStream::connect(("127.0.0.1", port)).is_ok()
@@ -499,8 +510,17 @@ fn run_streams_to_a_running_viewer() {
     let v = json(&["run", "--json", "--no-rrd", "--connect", &url]);
     let frames = v["report"]["iterations"].as_u64().unwrap();
     // rerun stops saving on Ctrl-C (SIGINT), closing the file
-    let _ = Command::new("kill").args(["-INT", &server.id().to_string()]).status();
-    let _ = server.wait();
+    let group = format!("-{}", server.id());
+    let _ = Command::new("kill").args(["-INT", "--", &group]).status();
+    let stopped = (0..300).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        server.try_wait().is_ok_and(|status| status.is_some())
+    });
+    if !stopped {
+        let _ = server.kill();
+        let _ = server.wait();
+        panic!("rerun --save did not stop within 30 s of SIGINT");
+    }
     let printed = rerun_rrd(&["print", saved.to_str().unwrap()]);
     assert_eq!(rows(&printed, "/world/camera/image", "Image:buffer"), frames, "{printed}");
     assert_eq!(rows(&printed, "/plots/error_norm", "Scalars:scalars"), frames);

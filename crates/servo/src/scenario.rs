@@ -381,6 +381,12 @@ pub struct ExpectSpec {
     /// `||s - s*||^2` must not increase from this iteration on.
     #[serde(default)]
     pub monotone_from: Option<usize>,
+    /// The first command (the law's output at iteration 0).
+    #[serde(default)]
+    pub first_command: Option<Vec<f64>>,
+    /// Tolerance on the first command (absolute).
+    #[serde(default)]
+    pub first_command_tolerance: Option<f64>,
     /// The final command.
     #[serde(default)]
     pub final_command: Option<Vec<f64>>,
@@ -460,6 +466,8 @@ pub struct ScenarioReport {
     pub final_pose: [f64; 6],
     /// The final theta-u in degrees.
     pub final_theta_u_deg: [f64; 3],
+    /// The first command (iteration 0).
+    pub first_command: Vec<f64>,
     /// The last command.
     pub final_command: Vec<f64>,
     /// The smallest rank of J1 seen.
@@ -659,6 +667,7 @@ impl Scenario {
         let mut converged = false;
         let mut iterations = 0;
         let mut min_rank = usize::MAX;
+        let mut first_command = Vec::new();
         let mut max_cond = 0.0f64;
         let mut command = DVector::zeros(n);
         let mut prev_q: Option<DVector<f64>> = None;
@@ -692,6 +701,9 @@ impl Scenario {
                 None => task.compute_control_law()?,
             };
             command.copy_from(v);
+            if iter == 0 {
+                first_command = command.iter().copied().collect();
+            }
             let d = task.diagnostics().clone();
             min_rank = min_rank.min(d.rank);
             max_cond = max_cond.max(d.condition_number);
@@ -748,6 +760,7 @@ impl Scenario {
             final_error_norm: final_sum_square.sqrt(),
             final_pose: [pv[0], pv[1], pv[2], pv[3], pv[4], pv[5]],
             final_theta_u_deg: [pv[3].to_degrees(), pv[4].to_degrees(), pv[5].to_degrees()],
+            first_command,
             final_command: command.iter().copied().collect(),
             min_rank,
             max_condition_number: max_cond,
@@ -845,20 +858,25 @@ impl Scenario {
                 },
             });
         }
+        if let Some(want) = &e.first_command {
+            let tol = e.first_command_tolerance.unwrap_or(1e-9);
+            out.push(command_check("first command", &r.first_command, want, tol));
+        }
         if let Some(want) = &e.final_command {
             let tol = e.final_command_tolerance.unwrap_or(1e-3);
-            let dev =
-                want.iter().zip(&r.final_command).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            out.push(Check {
-                name: "final command".into(),
-                passed: want.len() == r.final_command.len() && dev <= tol,
-                detail: format!(
-                    "{:?} vs {:?} (max deviation {dev:.2e}, tolerance {tol:.1e})",
-                    r.final_command, want
-                ),
-            });
+            out.push(command_check("final command", &r.final_command, want, tol));
         }
         out
+    }
+}
+
+/// A command against its expected value, component by component within `tol`.
+fn command_check(name: &str, got: &[f64], want: &[f64], tol: f64) -> Check {
+    let dev = want.iter().zip(got).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    Check {
+        name: name.into(),
+        passed: want.len() == got.len() && dev <= tol,
+        detail: format!("{got:?} vs {want:?} (max deviation {dev:.2e}, tolerance {tol:.1e})"),
     }
 }
 

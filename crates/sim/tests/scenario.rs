@@ -125,6 +125,42 @@ fn bad_fields_are_named() {
     assert!(e.contains("robot.q0") && e.contains("2 values"), "{e}");
 }
 
+/// A spec built in code (its fields are public) is checked by `ClosedLoop::new` too: each bad
+/// combination is an error naming the field, never a panic.
+#[test]
+fn closed_loop_new_checks_a_spec_built_in_code() {
+    use kinesight_sim::scenario::{ClosedLoop, Mount, PatternSpec};
+    let good = Scenario::from_toml_str(&default_text(), "test.toml").unwrap().spec;
+    let error = |spec: &kinesight_sim::scenario::ScenarioSpec| match ClosedLoop::new(spec, "code") {
+        Ok(_) => panic!("accepted: {spec:?}"),
+        Err(e) => e.to_string(),
+    };
+    let mut spec = good.clone();
+    spec.robot.q0 = None;
+    spec.robot.start = None;
+    let e = error(&spec);
+    assert!(e.contains("code") && e.contains("`robot`"), "{e}");
+    let mut spec = good.clone();
+    spec.camera.mount = Mount::EyeToHand;
+    spec.camera.world_from_camera = None;
+    spec.camera.seen_from = None;
+    let e = error(&spec);
+    assert!(e.contains("camera.world_from_camera"), "{e}");
+    let mut spec = good.clone();
+    spec.targets[0].pose = None;
+    spec.targets[0].seen_from = None;
+    let e = error(&spec);
+    assert!(e.contains("targets[0]"), "{e}");
+    let mut spec = good.clone();
+    spec.targets[0].pattern = PatternSpec::Square { size: 0.1 };
+    let e = error(&spec);
+    assert!(e.contains("targets[0].pattern"), "{e}");
+    let mut spec = good;
+    spec.targets.clear();
+    let e = error(&spec);
+    assert!(e.contains("`targets`"), "{e}");
+}
+
 #[test]
 fn lock_step_runs_are_identical() {
     let text = default_text().replace("max_iterations = 400", "max_iterations = 30");

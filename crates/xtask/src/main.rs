@@ -304,7 +304,12 @@ fn test_phases(phases: &mut Phases, lint: bool, timings: bool) -> Result {
     })?;
     phases.run("doc tests", || {
         let mut doc = cargo();
-        with_rerun(ci_env(doc.args(["test", "--workspace", "--doc"])), &rerun);
+        doc.args(["test", "--workspace", "--doc"]);
+        if lint {
+            // the libraries as the build made them (the wrapper is part of their fingerprint)
+            with_clippy(&mut doc)?;
+        }
+        with_rerun(ci_env(&mut doc), &rerun);
         status(doc)
     })
 }

@@ -83,7 +83,13 @@ impl SceneSource {
                             * flange_from_target
                             * seen.camera_from_target.pose().inverse()
                     }
-                    (None, None) => unreachable!("validated"),
+                    (None, None) => {
+                        return Err(ScenarioError::spec(
+                            &spec.name,
+                            "field `camera.world_from_camera`: an eye-to-hand camera needs it or \
+                             `camera.seen_from`",
+                        ));
+                    }
                 },
             },
         };
@@ -98,7 +104,15 @@ impl SceneSource {
                         flange_at(&format!("targets[{k}].seen_from.q"), &seen.q)?;
                     m.world_from_camera(&world_from_flange) * seen.camera_from_target.pose()
                 }
-                _ => unreachable!("validated"),
+                _ => {
+                    return Err(ScenarioError::spec(
+                        &spec.name,
+                        format!(
+                            "field `targets[{k}]`: give `pose`, or `seen_from` with an \
+                             eye-in-hand camera"
+                        ),
+                    ));
+                }
             };
             placements.push((pose, t.velocity.map(|v| Twist::from_column_slice(&v))));
         }
@@ -414,7 +428,15 @@ impl ServoLaw {
                     format!("the desired image cannot be measured: {reason}"),
                 ));
             }
-            _ => unreachable!("validated: the pattern matches the features"),
+            _ => {
+                return Err(ScenarioError::spec(
+                    &spec.name,
+                    format!(
+                        "field `servo.features`: {:?} cannot servo on target 0's pattern",
+                        spec.servo.features
+                    ),
+                ));
+            }
         };
         let mut law = Self {
             task,
@@ -1012,8 +1034,10 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    /// Builds every stage and measures the desired image.
+    /// Checks the scenario ([`ScenarioSpec::validate`]), builds every stage and measures the
+    /// desired image.
     pub fn new(spec: &ScenarioSpec, origin: &str) -> Result<Self, ScenarioError> {
+        spec.validate(origin)?;
         let model = kinesight_robot::description::load(&spec.robot.file)?;
         if let Some(v) = &spec.robot.max_joint_velocity
             && v.len() != model.dof()
@@ -1107,7 +1131,12 @@ fn initial_joints(
     let (q, field) = match (&spec.robot.q0, &spec.robot.start) {
         (Some(q0), _) => (q0.clone(), "robot.q0"),
         (None, Some(start)) => (start.q.clone(), "robot.start.q"),
-        (None, None) => unreachable!("validated"),
+        (None, None) => {
+            return Err(ScenarioError::spec(
+                origin,
+                "field `robot`: give exactly one of `q0` and `start`",
+            ));
+        }
     };
     if q.len() != model.dof() {
         return Err(ScenarioError::spec(
