@@ -2,7 +2,10 @@
 //!
 //! * `cargo xtask run [-- ARGS]`: installs what the application needs, builds it in release mode
 //!   and runs `kinesight ARGS` (without ARGS: the main job, a demonstration on the shipped robots).
-//! * `cargo xtask test`: installs what the tests need, checks formatting and lints, runs every test.
+//! * `cargo xtask test [--no-lint] [--timings]`: installs what the tests need, checks formatting
+//!   and the crates' layering, builds every target once while clippy lints it, runs every test
+//!   and the doc tests, then prints each phase's time (BUILD.md has the measured figures).
+//! * `cargo xtask layers`: the layering check alone (heavy dependencies only where allowed).
 //! * `cargo xtask bench`: runs the criterion benches and the peer (Pinocchio) timings.
 //!
 //! Only missing pieces are installed: Debian packages through apt-get (as root, or through sudo),
@@ -280,38 +283,30 @@ fn test_phases(phases: &mut Phases, lint: bool, timings: bool) -> Result {
     }
     phases.run("layering", check_layers)?;
     let build_name = if lint { "build + clippy" } else { "build" };
-    phases.run(build_name, || {
-        let mut build = cargo();
-        build.args(["test", "--workspace", "--all-targets", "--no-run"]);
-        if timings {
-            build.arg("--timings");
-        }
-        if lint {
-            with_clippy(&mut build)?;
-        }
-        ci_env(&mut build);
-        status(build)
-    })?;
-    phases.run("tests", || {
-        let mut tests = cargo();
-        tests.args(["test", "--workspace", "--all-targets"]);
-        if lint {
-            // the same units as the build: nothing is rebuilt
-            with_clippy(&mut tests)?;
-        }
-        with_rerun(ci_env(&mut tests), &rerun);
-        status(tests)
-    })?;
-    phases.run("doc tests", || {
-        let mut doc = cargo();
-        doc.args(["test", "--workspace", "--doc"]);
-        if lint {
-            // the libraries as the build made them (the wrapper is part of their fingerprint)
-            with_clippy(&mut doc)?;
-        }
-        with_rerun(ci_env(&mut doc), &rerun);
-        status(doc)
-    })
+    let mut build_args = vec!["--workspace", "--all-targets", "--no-run"];
+    if timings {
+        build_args.push("--timings");
+    }
+    phases.run(build_name, || cargo_test(&build_args, lint, None))?;
+    // the same units as the build, the wrapper included (it is part of the workspace crates'
+    // fingerprint): nothing is rebuilt
+    phases.run("tests", || cargo_test(&["--workspace", "--all-targets"], lint, Some(&rerun)))?;
+    phases.run("doc tests", || cargo_test(&["--workspace", "--doc"], lint, Some(&rerun)))
+}
+
+/// `cargo test ARGS`, linted through clippy-driver when `lint`, with the CI settings and, when
+/// given, the rerun executable.
+fn cargo_test(args: &[&str], lint: bool, rerun: Option<&Path>) -> Result {
+    let mut command = cargo();
+    command.arg("test").args(args);
+    if lint {
+        with_clippy(&mut command)?;
+    }
+    ci_env(&mut command);
+    if let Some(rerun) = rerun {
+        with_rerun(&mut command, rerun);
+    }
+    status(command)
 }
 
 /// Under CI (`CI` set), no incremental compilation: a fresh clone rebuilds the workspace's crates
