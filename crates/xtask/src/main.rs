@@ -290,7 +290,9 @@ fn test_phases(phases: &mut Phases, lint: bool, timings: bool) -> Result {
     phases.run(build_name, || cargo_test(&build_args, lint, None))?;
     // the same units as the build, the wrapper included (it is part of the workspace crates'
     // fingerprint): nothing is rebuilt
-    phases.run("tests", || cargo_test(&["--workspace", "--all-targets"], lint, Some(&rerun)))?;
+    // every test binary runs even when one fails, so a CI log lists every failure
+    let test_args = ["--workspace", "--all-targets", "--no-fail-fast"];
+    phases.run("tests", || cargo_test(&test_args, lint, Some(&rerun)))?;
     phases.run("doc tests", || cargo_test(&["--workspace", "--doc"], lint, Some(&rerun)))
 }
 
