@@ -31,18 +31,24 @@
 //! an image rendered at the desired pose (teach by showing), so a detector bias common to both
 //! images cancels, as it does on a real cell.
 
+mod law;
+mod perception;
 mod press;
 mod run;
+mod source;
 mod spec;
 
+pub use law::ServoLaw;
+pub use perception::{Measurement, Perception};
 pub use press::{
     ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
     PressReport, PressScenario, PressSpec, SensorSpec,
 };
 pub use run::{
-    Arm, ArmState, ClosedLoop, Decision, FrameRecord, Measurement, Perception, ScenarioReport,
-    SceneSource, ServoLaw, Stages, StopReason, Supervisor,
+    Arm, ArmState, ClosedLoop, Decision, FrameRecord, ScenarioReport, Stages, StopReason,
+    Supervisor,
 };
+pub use source::SceneSource;
 pub use spec::{
     CameraSpec, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom,
     ServoSpec, StartSpec, StopSpec, TargetSpec,
