@@ -10,4 +10,5 @@ mod contact;
 mod plant;
 mod press;
 mod render;
+mod render_tags;
 mod scenario;
