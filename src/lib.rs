@@ -6,9 +6,10 @@
 //! `kinesight::vision` (AprilTags, pose, hand-eye, moments) and `kinesight::servo` (visual
 //! features, interaction matrices, tasks and control laws), `kinesight::trajectory` (profiles,
 //! online jerk-limited motion, task-space paths, kinodynamic and time-optimal planning),
-//! `kinesight::control` (joint, operational-space and force control), `kinesight::sim` (robot
-//! plant, contact, synthetic camera, closed-loop scenarios), `kinesight::dataset` (recorded
-//! sequences) and `kinesight::pipeline` (the threaded servo pipeline).
+//! `kinesight::control` (joint, operational-space and force control), `kinesight::stage` (the closed
+//! loop's messages and stage traits), `kinesight::sim` (robot plant, contact, synthetic camera,
+//! the simulated arm and camera stages), `kinesight::dataset` (recorded sequences) and
+//! `kinesight::pipeline` (the closed loop in lock step or on threads, and the scenarios).
 
 pub use kinesight_camera as camera;
 pub use kinesight_control as control;
@@ -19,5 +20,6 @@ pub use kinesight_robot as robot;
 pub use kinesight_servo as servo;
 pub use kinesight_sim as sim;
 pub use kinesight_spatial as spatial;
+pub use kinesight_stage as stage;
 pub use kinesight_trajectory as trajectory;
 pub use kinesight_vision as vision;

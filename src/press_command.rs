@@ -1,4 +1,4 @@
-//! `kinesight press`: the vision-then-force scenario (kinesight-sim's `PressScenario`): IBVS on a
+//! `kinesight press`: the vision-then-force scenario (kinesight-pipeline's `PressScenario`): IBVS on a
 //! rendered AprilTag brings a probe above a plate, a guarded approach finds the plate, then
 //! parallel hybrid control presses 10 N while sliding 5 cm. Prints the report (the peak force at
 //! the switch, the force held while sliding) and streams it to rerun: forces (true, measured,
@@ -9,8 +9,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use kinesight_pipeline::scenario::{PressOutcome, PressPhase, PressReport, PressScenario};
 use kinesight_pipeline::viz::{Color, Recording, RecordingOptions, Track3};
-use kinesight_sim::scenario::{PressOutcome, PressPhase, PressReport, PressScenario};
 use nalgebra::Point3;
 
 use crate::run_command::{RerunArgs, print_rerun};
@@ -18,7 +18,7 @@ use crate::run_command::{RerunArgs, print_rerun};
 /// Arguments of `kinesight press`.
 #[derive(Args)]
 pub struct PressArgs {
-    /// A vision-then-force scenario file (TOML, the layout of kinesight-sim's PRESS_PLATE);
+    /// A vision-then-force scenario file (TOML, the layout of kinesight-pipeline's PRESS_PLATE);
     /// default: the shipped press-plate.
     #[arg(long)]
     pub scenario: Option<PathBuf>,

@@ -12,9 +12,10 @@ use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
+use kinesight_pipeline::scenario::{self as sim_scenario};
 use kinesight_pipeline::viz::{RecordingOptions, Viewer};
 use kinesight_pipeline::{Mode, PipelineConfig, RecordSink, RerunSink, Sink, Summary};
-use kinesight_sim::scenario::{self as sim_scenario, StopReason};
+use kinesight_stage::StopReason;
 
 /// Arguments of `kinesight run`.
 #[derive(Args)]

@@ -1,15 +1,18 @@
-//! The servo pipeline: the stages of a [`kinesight_sim::scenario`] on threads.
+//! The closed loop: any frame source, perception, law and arm (the stage traits of
+//! `kinesight-stage`) with the [`Supervisor`], in lock step on one thread ([`ClosedLoop`]) or on
+//! threads ([`run`]); and the simulated scenarios that build such loops from a TOML file
+//! ([`scenario`]).
 //!
 //! ```text
-//!   robot ──state──▶ source ──frame──▶ perception ──measurement──▶ law ──command──▶ robot
-//!                                                                   └──log──▶ sinks (rerun, ...)
+//!   arm ──state──▶ source ──frame──▶ perception ──measurement──▶ law ──command──▶ arm
+//!                                                                 └──log──▶ sinks (rerun, ...)
 //! ```
 //!
-//! Every arrow is a crossbeam channel. Two modes ([`Mode`]):
+//! On threads every arrow is a crossbeam channel. Two modes ([`Mode`]):
 //!
-//! * **lock-step**: each stage waits for its input; the robot advances exactly one frame period
-//!   per command. The records are those of [`ClosedLoop`](kinesight_sim::scenario::ClosedLoop),
-//!   identical run after run (only the wall-clock latencies differ).
+//! * **lock-step**: each stage waits for its input; the arm advances exactly one frame period
+//!   per command. The records are those of [`ClosedLoop`], identical run after run (only the
+//!   wall-clock latencies differ).
 //! * **real time**: the robot loop runs at its plant rate against the wall clock, the camera at
 //!   its frame rate; between stages the latest message wins (channels of one slot, the older
 //!   message dropped and counted), never an unbounded queue. A command older than
@@ -21,20 +24,29 @@
 //! run returns the stage's error.
 
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate: it rejects NaN along with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod channel;
+mod lock_step;
 mod record;
 mod rerun_sink;
 mod run;
+pub mod scenario;
+mod sink;
 mod stats;
+mod supervisor;
+mod threads;
 
 pub use channel::{Latest, LatestReceiver, latest};
 /// The rerun logging layer the [`RerunSink`] uses (its options, viewers, entity paths).
 pub use kinesight_viz as viz;
+pub use lock_step::{ClosedLoop, ScenarioReport, StageFailure, Stages};
 pub use record::RecordSink;
 pub use rerun_sink::RerunSink;
-pub use run::{
-    Event, EventKind, FrameLog, Mode, PipelineConfig, PipelineError, RunInfo, Sink, SinkError,
-    StageLatency, Summary, run,
+pub use run::{Mode, PipelineConfig, PipelineError, run};
+pub use sink::{
+    Event, EventKind, FrameLog, LatencySummary, RunInfo, Sink, SinkError, StageLatency, Summary,
 };
 pub use stats::{DropCounts, Percentiles};
+pub use supervisor::{Decision, FaultPolicy, FrameRecord, Supervisor, SupervisorConfig};

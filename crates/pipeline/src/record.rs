@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use kinesight_dataset::{DatasetWriter, FrameRecord, WriterOptions};
 
-use crate::run::{FrameLog, RunInfo, Sink, SinkError, Summary};
+use crate::sink::{FrameLog, RunInfo, Sink, SinkError, Summary};
 
 /// Records every frame of a run into a dataset folder.
 #[derive(Debug)]
@@ -23,7 +23,8 @@ impl RecordSink {
 
 impl Sink for RecordSink {
     fn start(&mut self, info: &RunInfo) -> Result<(), SinkError> {
-        let options = WriterOptions { joints: info.model.dof(), ..WriterOptions::default() };
+        let joints = info.model.as_ref().map_or(0, |m| m.dof());
+        let options = WriterOptions { joints, ..WriterOptions::default() };
         self.writer = Some(DatasetWriter::create(&self.dir, &info.camera, options)?);
         Ok(())
     }
@@ -31,9 +32,10 @@ impl Sink for RecordSink {
     fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError> {
         let writer = self.writer.as_mut().ok_or("the recorder was not started")?;
         let q: Vec<f64> = log.arm.q.iter().copied().collect();
-        let record = FrameRecord::at(log.arm.time)
-            .with_pose(&log.frame.truth.targets[0].camera_from_target)
-            .with_joints(&q);
+        let mut record = FrameRecord::at(log.arm.time).with_joints(&q);
+        if let Some(truth) = &log.frame.truth {
+            record = record.with_pose(&truth.camera_from_target);
+        }
         writer.write_frame(&log.frame.image, &record)?;
         Ok(())
     }

@@ -8,8 +8,7 @@
 //! latencies (wall clock) under `latency/`; the events as a text log.
 
 use kinesight_camera::Camera;
-use kinesight_sim::scenario::Measurement;
-use kinesight_spatial::Pose;
+use kinesight_stage::message::Measurement;
 use kinesight_viz::paths::{
     CAMERA, CAMERA_PATH, DESIRED, DETECTED, ERROR, ERROR_NORM, EVENTS, IMAGE, IMAGE_ERROR,
     JOINT_COMMANDS, JOINT_POSITIONS, JOINT_TORQUES, JOINT_VELOCITIES, LATENCY_DECIDE,
@@ -20,7 +19,7 @@ use kinesight_viz::{
     Color, Recording, RecordingOptions, RobotView, Track2, Track3, VizError, geometry,
 };
 
-use crate::run::{Event, EventKind, FrameLog, RunInfo, Sink, SinkError, Summary};
+use crate::sink::{Event, EventKind, FrameLog, RunInfo, Sink, SinkError, Summary};
 
 /// Axis length of the camera, target and tool frames (m).
 const AXIS_LENGTH: f64 = 0.05;
@@ -36,7 +35,7 @@ pub struct RerunSink {
 struct State {
     rec: Recording,
     camera: Camera,
-    robot: RobotView,
+    robot: Option<RobotView>,
     camera_path: Track3,
     tracks: Track2,
     /// Scratch: the detected features of a frame (pixels).
@@ -44,7 +43,6 @@ struct State {
     /// Scratch: scalar rows.
     values: Vec<f64>,
     error_named: usize,
-    outline_logged: bool,
 }
 
 impl RerunSink {
@@ -64,10 +62,11 @@ fn feature_pixels(m: &Measurement, camera: &Camera, out: &mut Vec<(f64, f64)>) {
     match m {
         Measurement::Tag { corners, .. } => out.extend(corners.iter().map(|c| (c.x, c.y))),
         Measurement::Region { moments } => {
-            let (x, y) = moments.centroid();
-            let k = &camera.intrinsics;
-            // normalized to pixel coordinates [6.18] (distortion ignored, as the law does)
-            out.push((k.fx * x + k.cx, k.fy * y + k.cy));
+            if let Some((x, y)) = moments.centroid() {
+                let k = &camera.intrinsics;
+                // normalized to pixel coordinates [6.18] (distortion ignored, as the law does)
+                out.push((k.fx * x + k.cx, k.fy * y + k.cy));
+            }
         }
         // lost features, and measurements without points (lines): nothing to draw
         _ => {}
@@ -76,7 +75,7 @@ fn feature_pixels(m: &Measurement, camera: &Camera, out: &mut Vec<(f64, f64)>) {
 
 fn event_level(kind: EventKind) -> &'static str {
     match kind {
-        EventKind::Converged | EventKind::Resumed => "INFO",
+        EventKind::Converged | EventKind::Resumed | EventKind::EndOfSource => "INFO",
         EventKind::MaxIterations | EventKind::Interrupted | EventKind::Holding => "WARN",
         EventKind::FeaturesLost
         | EventKind::Stale
@@ -91,8 +90,20 @@ impl State {
         options.name.get_or_insert_with(|| info.name.clone());
         let rec = Recording::open(&options)?;
         rec.log_world_z_up(WORLD)?;
-        let robot = RobotView::new(ROBOT, &info.model);
-        robot.log_static(&rec, AXIS_LENGTH)?;
+        let robot = info.model.as_ref().map(|m| RobotView::new(ROBOT, m));
+        if let Some(robot) = &robot {
+            robot.log_static(&rec, AXIS_LENGTH)?;
+        }
+        let outline = &info.target_outline;
+        if outline.len() > 1 {
+            // closed (a polygon) when it has more than 2 points, in the target's own frame
+            let points: Vec<[f32; 3]> = outline
+                .iter()
+                .chain(outline.first().filter(|_| outline.len() > 2))
+                .map(geometry::to_rerun_point)
+                .collect();
+            rec.log_polylines3d_static(TARGET_OUTLINE, [points.as_slice()], Color::TARGET)?;
+        }
         rec.log_axes(CAMERA, AXIS_LENGTH)?;
         rec.log_axes(TARGET, AXIS_LENGTH)?;
         rec.log_axes(TARGET_ESTIMATE, 0.5 * AXIS_LENGTH)?;
@@ -102,7 +113,7 @@ impl State {
         rec.log_points2d_static(DESIRED, pixels.iter().copied(), Color::DESIRED, 4.0)?;
         rec.log_series_names(TWIST, &["vx", "vy", "vz", "wx", "wy", "wz"])?;
         rec.log_series_names(POSE_ERROR, &["translation_mm", "rotation_deg"])?;
-        let n = info.model.dof();
+        let n = info.model.as_ref().map_or(0, |m| m.dof());
         for (path, symbol) in [
             (JOINT_POSITIONS, "q"),
             (JOINT_VELOCITIES, "qd"),
@@ -121,34 +132,11 @@ impl State {
             pixels,
             values: Vec::with_capacity(16),
             error_named: 0,
-            outline_logged: false,
         })
     }
 
     /// The target's feature points in its own frame, from the true pose and their true pixels
     /// (back-projected onto the target plane), logged once as a closed polyline.
-    fn log_outline(&mut self, camera_from_target: &Pose, points: &[nalgebra::Point2<f64>]) {
-        if self.outline_logged || points.is_empty() {
-            return;
-        }
-        let outline: Option<Vec<[f32; 3]>> = points
-            .iter()
-            .chain(points.first().filter(|_| points.len() > 2))
-            .map(|p| {
-                geometry::backproject_to_plane(&self.camera, p.x, p.y, camera_from_target)
-                    .map(|x| geometry::to_rerun_point(&x))
-            })
-            .collect();
-        if let Some(outline) = outline
-            && self
-                .rec
-                .log_polylines3d_static(TARGET_OUTLINE, [outline.as_slice()], Color::TARGET)
-                .is_ok()
-        {
-            self.outline_logged = true;
-        }
-    }
-
     fn scalars(
         &mut self,
         path: &str,
@@ -174,16 +162,16 @@ impl State {
             self.tracks.push(&self.pixels);
         }
         self.tracks.log(&self.rec)?;
-        self.robot.log(&self.rec, log.arm.q.as_slice())?;
-        let truth = &log.frame.truth;
-        if let Some(world_from_camera) = &truth.world_from_camera {
+        if let Some(robot) = &mut self.robot {
+            robot.log(&self.rec, log.arm.q.as_slice())?;
+        }
+        if let Some(truth) = &log.frame.truth
+            && let Some(world_from_camera) = &truth.world_from_camera
+        {
             self.rec.log_pose(CAMERA, world_from_camera)?;
             self.camera_path.push(world_from_camera);
             self.camera_path.log(&self.rec)?;
-            if let Some(target) = truth.targets.first() {
-                self.rec.log_pose(TARGET, &(world_from_camera * target.camera_from_target))?;
-                self.log_outline(&target.camera_from_target, &target.points);
-            }
+            self.rec.log_pose(TARGET, &(world_from_camera * truth.camera_from_target))?;
         }
         if let Measurement::Tag { camera_from_target, .. } = &log.measurement {
             self.rec.log_pose(TARGET_ESTIMATE, camera_from_target)?;

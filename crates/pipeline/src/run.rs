@@ -1,21 +1,23 @@
-//! The stage threads and the run.
+//! The run: the stages on their threads ([`crate::threads`]), the sinks on the caller's, until
+//! the loop converges, stops or fails.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError, bounded};
-use kinesight_sim::render::Frame;
-use kinesight_sim::scenario::{
-    Arm, ArmState, FrameRecord, Measurement, Perception, ScenarioError, ScenarioReport,
-    SceneSource, ServoLaw, Stages, StopReason, Supervisor,
-};
-use nalgebra::DVector;
+use crossbeam_channel::bounded;
+use kinesight_stage::message::ArmState;
+use kinesight_stage::stage::{Arm, FrameSource, Law, Perception};
 use serde::Serialize;
 
-use crate::channel::{Latest, LatestReceiver, latest};
+use crate::lock_step::{ScenarioReport, StageFailure, Stages, failed as stage_failed};
+use crate::sink::{LatencySummary, RunInfo, Sink, SinkError, Summary};
 use crate::stats::{DropCounts, Percentiles};
+use crate::threads::{
+    CommandMsg, FrameMsg, LogMsg, PerceivedMsg, RobotResult, channel, law_stage, perception_stage,
+    robot_lock_step, robot_real_time, source_stage,
+};
 
 /// How the stages are paced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -55,154 +57,12 @@ impl Default for PipelineConfig {
     }
 }
 
-/// What the sinks get before the first frame.
-#[derive(Debug, Clone)]
-pub struct RunInfo {
-    /// The scenario's name.
-    pub name: String,
-    /// The camera model.
-    pub camera: kinesight_camera::Camera,
-    /// The measurement of the desired image.
-    pub desired: Measurement,
-    /// The robot model (links for the 3-D view).
-    pub model: kinesight_robot::Robot,
-    /// Frame period (s).
-    pub frame_period: f64,
-    /// The mode.
-    pub mode: Mode,
-}
-
-/// Wall-clock time spent in each stage for one frame (seconds).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct StageLatency {
-    /// Rendering.
-    pub render: f64,
-    /// Detection and pose.
-    pub perceive: f64,
-    /// Features, interaction matrix and law.
-    pub decide: f64,
-    /// From the start of rendering to the command being sent to the robot.
-    pub frame_to_command: f64,
-}
-
-/// Everything logged for one frame.
-#[derive(Debug, Clone)]
-pub struct FrameLog {
-    /// The deterministic record (errors, joints, command).
-    pub record: FrameRecord,
-    /// The arm when the frame was taken.
-    pub arm: ArmState,
-    /// The image and its ground truth.
-    pub frame: Frame,
-    /// What perception measured.
-    pub measurement: Measurement,
-    /// The task error vector `e = s - s*`.
-    pub error: Vec<f64>,
-    /// The camera twist the law asked for (camera frame, `[v; omega]`), when computed.
-    pub camera_twist: Option<[f64; 6]>,
-    /// Stage latencies.
-    pub latency: StageLatency,
-}
-
-/// What happened.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum EventKind {
-    /// The error fell below the threshold.
-    Converged,
-    /// The iteration limit.
-    MaxIterations,
-    /// Perception lost the features: the arm was stopped.
-    FeaturesLost,
-    /// A frame or a command was too old: the arm was stopped.
-    Stale,
-    /// The law lost rank: the arm was stopped.
-    SingularLaw,
-    /// A fault (`stop.on_fault = "wait"`): the arm is held still until it clears.
-    Holding,
-    /// The fault cleared: servoing goes on.
-    Resumed,
-    /// The run was interrupted (Ctrl-C): the arm was stopped.
-    Interrupted,
-    /// A stage failed: the arm was stopped.
-    StageFailed,
-}
-
-/// A logged event.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Event {
-    /// Robot time (s).
-    pub time: f64,
-    /// The frame it concerns.
-    pub frame: Option<usize>,
-    /// What.
-    pub kind: EventKind,
-    /// Details.
-    pub message: String,
-}
-
-/// The outcome of a run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
-    /// Records and final errors (deterministic in lock step).
-    pub report: ScenarioReport,
-    /// Events in order (deterministic in lock step).
-    pub events: Vec<Event>,
-    /// The mode.
-    pub mode: Mode,
-    /// Per-stage latency percentiles (wall clock).
-    pub latency: LatencySummary,
-    /// Messages dropped between stages.
-    pub dropped: DropCounts,
-    /// Wall-clock duration of the run (s).
-    pub wall_time: f64,
-}
-
-/// Latency percentiles of each stage (seconds).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct LatencySummary {
-    /// Rendering.
-    pub render: Percentiles,
-    /// Detection and pose.
-    pub perceive: Percentiles,
-    /// The law.
-    pub decide: Percentiles,
-    /// From frame to command.
-    pub frame_to_command: Percentiles,
-}
-
-/// A sink's error.
-pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
-
-/// Where the frames go (a rerun recording, a dataset writer, a test).
-pub trait Sink: Send {
-    /// Before the first frame.
-    fn start(&mut self, _info: &RunInfo) -> Result<(), SinkError> {
-        Ok(())
-    }
-    /// One frame.
-    fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError>;
-    /// An event.
-    fn event(&mut self, _event: &Event) -> Result<(), SinkError> {
-        Ok(())
-    }
-    /// After the last frame, also after an error or an interruption: flush.
-    fn finish(&mut self, _summary: Option<&Summary>) -> Result<(), SinkError> {
-        Ok(())
-    }
-}
-
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
     /// A stage failed; the arm was stopped and every thread ended.
-    #[error("{stage} stage: {source}")]
-    Stage {
-        /// The stage.
-        stage: &'static str,
-        /// Its error.
-        source: ScenarioError,
-    },
+    #[error(transparent)]
+    Stage(#[from] StageFailure),
     /// A sink failed.
     #[error("sink: {0}")]
     Sink(SinkError),
@@ -217,99 +77,49 @@ pub enum PipelineError {
     },
 }
 
-struct FrameMsg {
-    arm: ArmState,
-    frame: Frame,
-    t_capture: Instant,
-    render: f64,
+pub(crate) fn stage_error(
+    stage: &'static str,
+) -> impl Fn(kinesight_stage::StageError) -> PipelineError {
+    let f = stage_failed(stage);
+    move |source| PipelineError::Stage(f(source))
 }
 
-struct PerceivedMsg {
-    frame: FrameMsg,
-    measurement: Measurement,
-    perceive: f64,
-}
-
-struct CommandMsg {
-    qd: DVector<f64>,
-    stop: Option<StopReason>,
-    sent: Instant,
-}
-
-enum LogMsg {
-    Frame(Box<FrameLog>),
-    Event(Event),
-}
-
-/// A sender that blocks (lock step) or replaces the waiting message (real time).
-enum Tx<T> {
-    Blocking(Sender<T>),
-    Latest(Latest<T>),
-}
-
-impl<T> Tx<T> {
-    fn send(&self, m: T) -> Result<(), ()> {
-        match self {
-            Tx::Blocking(tx) => tx.send(m).map_err(|_| ()),
-            Tx::Latest(tx) => tx.send(m).map_err(|_| ()),
-        }
-    }
-    fn dropped(&self) -> u64 {
-        match self {
-            Tx::Blocking(_) => 0,
-            Tx::Latest(tx) => tx.dropped(),
-        }
-    }
-}
-
-/// A receiver of either kind of channel.
-enum Rx<T> {
-    Blocking(Receiver<T>),
-    Latest(LatestReceiver<T>),
-}
-
-impl<T> std::ops::Deref for Rx<T> {
-    type Target = Receiver<T>;
-    fn deref(&self) -> &Receiver<T> {
-        match self {
-            Rx::Blocking(rx) => rx,
-            Rx::Latest(rx) => rx,
-        }
-    }
-}
-
-fn channel<T>(mode: Mode) -> (Tx<T>, Rx<T>) {
-    match mode {
-        Mode::LockStep => {
-            let (tx, rx) = bounded(1);
-            (Tx::Blocking(tx), Rx::Blocking(rx))
-        }
-        Mode::RealTime => {
-            let (tx, rx) = latest();
-            (Tx::Latest(tx), Rx::Latest(rx))
-        }
-    }
-}
-
-fn stage_error(stage: &'static str) -> impl Fn(ScenarioError) -> PipelineError {
-    move |source| PipelineError::Stage { stage, source }
-}
-
-/// Runs the stages of a scenario on threads until it converges, stops or fails.
-pub fn run(
-    stages: Stages,
+/// Runs the stages on threads until the loop converges, stops or fails. The arm is given
+/// back with the summary (its statistics are in the report).
+pub fn run<S, P, L, A>(
+    stages: Stages<S, P, L, A>,
     config: &PipelineConfig,
     mut sinks: Vec<Box<dyn Sink>>,
-) -> Result<Summary, PipelineError> {
+) -> Result<Summary, PipelineError>
+where
+    S: FrameSource + 'static,
+    P: Perception + 'static,
+    L: Law + 'static,
+    A: Arm + 'static,
+{
     let started = Instant::now();
-    let Stages { name, source, perception, law, supervisor, arm, frame_period } = stages;
+    let frame_period = stages.frame_period();
+    let steps_per_frame = stages.steps_per_frame();
+    let Stages {
+        name,
+        source,
+        perception,
+        law,
+        supervisor,
+        arm,
+        camera,
+        model,
+        target_outline,
+        ..
+    } = stages;
     let info = RunInfo {
         name: name.clone(),
-        camera: *source.camera(),
+        camera,
         desired: law.desired().clone(),
-        model: arm.model().clone(),
+        model,
         frame_period,
         mode: config.mode,
+        target_outline,
     };
     for s in &mut sinks {
         s.start(&info).map_err(PipelineError::Sink)?;
@@ -328,10 +138,18 @@ pub fn run(
     let robot = {
         let (failed, shutdown) = (failed.clone(), shutdown.clone());
         spawn_stage("robot", &failed.clone(), move || match mode {
-            Mode::LockStep => robot_lock_step(arm, state_tx, cmd_rx, &shutdown, &failed),
-            Mode::RealTime => {
-                robot_real_time(arm, state_tx, cmd_rx, &shutdown, &failed, stale_after)
+            Mode::LockStep => {
+                robot_lock_step(arm, steps_per_frame, state_tx, cmd_rx, &shutdown, &failed)
             }
+            Mode::RealTime => robot_real_time(
+                arm,
+                steps_per_frame,
+                state_tx,
+                cmd_rx,
+                &shutdown,
+                &failed,
+                stale_after,
+            ),
         })
     };
     let source_thread =
@@ -430,7 +248,7 @@ pub fn run(
             let [mut a, mut b, mut c, mut d] = lat;
             let records = frames.into_iter().map(|(r, _)| r).collect();
             let summary = Summary {
-                report: ScenarioReport::new(&name, records, stop, &arm),
+                report: ScenarioReport::new(&name, records, stop, arm.statistics()),
                 events,
                 mode,
                 latency: LatencySummary {
@@ -461,7 +279,7 @@ impl<T> StageOutcome for Result<T, PipelineError> {
     }
 }
 
-impl StageOutcome for RobotResult {
+impl<A> StageOutcome for RobotResult<A> {
     fn failed(&self) -> bool {
         self.0.is_err()
     }
@@ -484,289 +302,4 @@ fn spawn_stage<R: StageOutcome + Send + 'static>(
             r
         })
         .expect("spawn a stage thread")
-}
-
-type RobotResult = (Result<Arm, PipelineError>, u64);
-
-/// Lock step: one frame period of plant steps per command.
-fn robot_lock_step(
-    mut arm: Arm,
-    state_tx: Tx<ArmState>,
-    cmd_rx: Rx<CommandMsg>,
-    shutdown: &AtomicBool,
-    failed: &AtomicBool,
-) -> RobotResult {
-    let mut run = || -> Result<(), PipelineError> {
-        let err = stage_error("robot");
-        if state_tx.send(arm.state().map_err(&err)?).is_err() {
-            return Ok(());
-        }
-        for cmd in cmd_rx.iter() {
-            if shutdown.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
-                arm.follow(&vec![0.0; arm.model().dof()]).map_err(&err)?;
-                return Ok(());
-            }
-            if matches!(cmd.stop, Some(StopReason::Converged)) {
-                return Ok(());
-            }
-            arm.follow(cmd.qd.as_slice()).map_err(&err)?;
-            if cmd.stop.is_some() || state_tx.send(arm.state().map_err(&err)?).is_err() {
-                return Ok(());
-            }
-        }
-        Ok(())
-    };
-    let r = run();
-    (r.map(|()| arm), state_tx.dropped())
-}
-
-/// Real time: the plant steps at its own rate against the wall clock, the latest command held.
-fn robot_real_time(
-    mut arm: Arm,
-    state_tx: Tx<ArmState>,
-    cmd_rx: Rx<CommandMsg>,
-    shutdown: &AtomicBool,
-    failed: &AtomicBool,
-    stale_after: Duration,
-) -> RobotResult {
-    let dt = arm.robot.plant().dt();
-    let spf = arm.steps_per_frame();
-    let n = arm.model().dof();
-    let zero = vec![0.0; n];
-    let mut command = zero.clone();
-    let mut last_command = Instant::now();
-    let mut stopping: Option<usize> = None;
-    let mut run = |arm: &mut Arm| -> Result<(), PipelineError> {
-        let err = stage_error("robot");
-        let start = Instant::now();
-        let _ = state_tx.send(arm.state().map_err(&err)?);
-        let mut step = 0u64;
-        loop {
-            let mut fresh = None;
-            loop {
-                match cmd_rx.try_recv() {
-                    Ok(c) => fresh = Some(c),
-                    Err(crossbeam_channel::TryRecvError::Empty) => break,
-                    Err(crossbeam_channel::TryRecvError::Disconnected) => {
-                        if stopping.is_none() {
-                            stopping = Some(spf);
-                            command.copy_from_slice(&zero);
-                        }
-                        break;
-                    }
-                }
-            }
-            if let Some(c) = fresh {
-                last_command = c.sent;
-                command.copy_from_slice(c.qd.as_slice());
-                if c.stop.is_some() && stopping.is_none() {
-                    stopping = Some(spf);
-                    command.copy_from_slice(&zero);
-                }
-            }
-            if shutdown.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
-                command.copy_from_slice(&zero);
-                stopping.get_or_insert(spf);
-            }
-            if stopping.is_none() && last_command.elapsed() > stale_after {
-                // the law fell behind: stop the arm until a fresh command comes
-                command.copy_from_slice(&zero);
-            }
-            arm.step_once(Some(&command)).map_err(&err)?;
-            step += 1;
-            if let Some(left) = &mut stopping {
-                *left -= 1;
-                if *left == 0 {
-                    return Ok(());
-                }
-            } else if step.is_multiple_of(spf as u64) {
-                let _ = state_tx.send(arm.state().map_err(&err)?);
-            }
-            sleep_until(start + Duration::from_secs_f64(step as f64 * dt));
-        }
-    };
-    let r = run(&mut arm);
-    (r.map(|()| arm), state_tx.dropped())
-}
-
-/// Sleeps to `deadline`, the last 200 us spinning (the OS timer's granularity).
-fn sleep_until(deadline: Instant) {
-    let now = Instant::now();
-    if deadline > now + Duration::from_micros(200) {
-        thread::sleep(deadline - now - Duration::from_micros(200));
-    }
-    while Instant::now() < deadline {
-        std::hint::spin_loop();
-    }
-}
-
-fn source_stage(
-    mut source: SceneSource,
-    state_rx: Rx<ArmState>,
-    frame_tx: Tx<FrameMsg>,
-) -> Result<(u64,), PipelineError> {
-    let err = stage_error("source");
-    for arm in state_rx.iter() {
-        let t_capture = Instant::now();
-        let frame = source.render(arm.time, &arm.world_from_flange).map_err(&err)?.clone();
-        let render = t_capture.elapsed().as_secs_f64();
-        if frame_tx.send(FrameMsg { arm, frame, t_capture, render }).is_err() {
-            break;
-        }
-    }
-    Ok((frame_tx.dropped(),))
-}
-
-fn perception_stage(
-    mut perception: Perception,
-    frame_rx: Rx<FrameMsg>,
-    meas_tx: Tx<PerceivedMsg>,
-) -> Result<(u64,), PipelineError> {
-    let err = stage_error("perception");
-    for frame in frame_rx.iter() {
-        let t = Instant::now();
-        let measurement = perception.measure(&frame.frame.image).map_err(&err)?;
-        let perceive = t.elapsed().as_secs_f64();
-        if meas_tx.send(PerceivedMsg { frame, measurement, perceive }).is_err() {
-            break;
-        }
-    }
-    Ok((meas_tx.dropped(),))
-}
-
-type LawResult = (Vec<(FrameRecord, StageLatency)>, Option<StopReason>, u64, u64);
-
-#[allow(clippy::too_many_arguments)]
-fn law_stage(
-    mut law: ServoLaw,
-    mut supervisor: Supervisor,
-    meas_rx: Rx<PerceivedMsg>,
-    cmd_tx: Tx<CommandMsg>,
-    log_tx: Sender<LogMsg>,
-    mode: Mode,
-    stale_after: Duration,
-    shutdown: &AtomicBool,
-    failed: &AtomicBool,
-) -> Result<LawResult, PipelineError> {
-    let err = stage_error("law");
-    let mut frames = Vec::new();
-    let mut log_drops = 0u64;
-    let mut holding = false;
-    let log = |m: LogMsg, drops: &mut u64| match mode {
-        Mode::LockStep => {
-            let _ = log_tx.send(m);
-        }
-        Mode::RealTime => {
-            if let Err(TrySendError::Full(_)) = log_tx.try_send(m) {
-                *drops += 1;
-            }
-        }
-    };
-    let stop = loop {
-        let p = match meas_rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(p) => p,
-            Err(RecvTimeoutError::Timeout) => {
-                if shutdown.load(Ordering::SeqCst) || failed.load(Ordering::SeqCst) {
-                    break None;
-                }
-                continue;
-            }
-            Err(RecvTimeoutError::Disconnected) => break None,
-        };
-        if shutdown.load(Ordering::SeqCst) {
-            let _ = cmd_tx.send(CommandMsg {
-                qd: DVector::zeros(p.frame.arm.q.len()),
-                stop: None,
-                sent: Instant::now(),
-            });
-            break None;
-        }
-        let t = Instant::now();
-        let truth = p.frame.frame.truth.targets[0].camera_from_target;
-        let age = p.frame.t_capture.elapsed();
-        let measurement = if mode == Mode::RealTime && age > stale_after {
-            Measurement::Lost {
-                reason: format!("stale frame ({:.1} ms old)", age.as_secs_f64() * 1e3),
-            }
-        } else {
-            p.measurement
-        };
-        let decision =
-            supervisor.decide(&mut law, &measurement, &p.frame.arm, &truth).map_err(&err)?;
-        let decide = t.elapsed().as_secs_f64();
-        let sent = Instant::now();
-        let _ =
-            cmd_tx.send(CommandMsg { qd: decision.qd.clone(), stop: decision.stop.clone(), sent });
-        let latency = StageLatency {
-            render: p.frame.render,
-            perceive: p.perceive,
-            decide,
-            frame_to_command: (sent - p.frame.t_capture).as_secs_f64(),
-        };
-        let computed = !matches!(measurement, Measurement::Lost { .. });
-        let camera_twist =
-            if computed { law.camera_twist(&decision.qd, &p.frame.arm.ee_jacobian) } else { None };
-        let error =
-            if computed { law.task().error().iter().copied().collect() } else { Vec::new() };
-        frames.push((decision.record.clone(), latency));
-        let entry = FrameLog {
-            record: decision.record.clone(),
-            arm: p.frame.arm.clone(),
-            frame: p.frame.frame,
-            measurement,
-            error,
-            camera_twist,
-            latency,
-        };
-        log(LogMsg::Frame(Box::new(entry)), &mut log_drops);
-        if decision.record.held.is_some() != holding {
-            holding = !holding;
-            let (kind, message) = match &decision.record.held {
-                Some(why) => (EventKind::Holding, format!("{why}: the arm is held still")),
-                None => (EventKind::Resumed, "the features are back: servoing".to_string()),
-            };
-            let e = Event {
-                time: decision.record.time,
-                frame: Some(decision.record.iteration),
-                kind,
-                message,
-            };
-            log(LogMsg::Event(e), &mut log_drops);
-        }
-        if let Some(stop) = decision.stop {
-            let (kind, message) = match &stop {
-                StopReason::Converged => (EventKind::Converged, "converged".to_string()),
-                StopReason::MaxIterations => {
-                    (EventKind::MaxIterations, "iteration limit reached".to_string())
-                }
-                StopReason::FeaturesLost { reason } if reason.starts_with("stale") => {
-                    (EventKind::Stale, format!("{reason}: the arm was stopped"))
-                }
-                StopReason::FeaturesLost { reason } => {
-                    (EventKind::FeaturesLost, format!("{reason}: the arm was stopped"))
-                }
-                StopReason::SingularLaw { .. } => {
-                    (EventKind::SingularLaw, format!("{stop}: the arm was stopped"))
-                }
-            };
-            let e = Event {
-                time: decision.record.time,
-                frame: Some(decision.record.iteration),
-                kind,
-                message,
-            };
-            log(LogMsg::Event(e), &mut log_drops);
-            break Some(stop);
-        }
-    };
-    if stop.is_none() && shutdown.load(Ordering::SeqCst) {
-        let e = Event {
-            time: frames.last().map_or(0.0, |(r, _)| r.time),
-            frame: frames.last().map(|(r, _)| r.iteration),
-            kind: EventKind::Interrupted,
-            message: "interrupted: the arm was stopped".into(),
-        };
-        log(LogMsg::Event(e), &mut log_drops);
-    }
-    Ok((frames, stop, cmd_tx.dropped(), log_drops))
 }

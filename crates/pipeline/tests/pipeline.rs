@@ -4,11 +4,12 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
+use kinesight_pipeline::scenario::Scenario;
 use kinesight_pipeline::{
     Event, EventKind, FrameLog, Mode, PipelineConfig, PipelineError, RunInfo, Sink, SinkError,
     Summary, run,
 };
-use kinesight_sim::scenario::{Scenario, StopReason};
+use kinesight_stage::{LostReason, StopReason};
 
 fn scenario(name: &str) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -119,7 +120,7 @@ fn tag_leaving_the_view_stops_the_arm_and_says_why() {
     let StopReason::FeaturesLost { reason } = &summary.report.stop else {
         panic!("{:?}", summary.report.stop)
     };
-    assert!(reason.contains("not detected"));
+    assert_eq!(*reason, LostReason::TagNotDetected { id: 7 });
     let last = summary.report.frames.last().unwrap();
     assert!(last.qd_command.iter().all(|&x| x == 0.0), "zero command in the period of the loss");
     let seen = seen.lock().unwrap();
@@ -197,7 +198,7 @@ struct Corners(Arc<Mutex<Vec<[[f64; 2]; 4]>>>);
 
 impl Sink for Corners {
     fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError> {
-        if let kinesight_sim::scenario::Measurement::Tag { corners, .. } = &log.measurement {
+        if let kinesight_stage::Measurement::Tag { corners, .. } = &log.measurement {
             self.0.lock().unwrap().push(corners.map(|c| [c.x, c.y]));
         }
         Ok(())

@@ -17,6 +17,8 @@
 //! * [`tracking`]: the integrator [6.101] and a Kalman estimate of the target motion [6.102].
 //! * [`sim`]: a free-flying camera with ViSP's semantics and an eye-in-hand arm.
 //! * [`scenario`]: TOML scenario files (the ViSP cases V1-V24), run and checked.
+//! * [`stage`]: the closed loop's law stage ([`stage::ServoLaw`], a `kinesight_stage::Law`):
+//!   features from a measurement, the task, joint velocities through the arm's Jacobian.
 //!
 //! Conventions: the camera twist is `[v; omega]` in the camera frame; poses are named
 //! `a_from_b` (`camera_from_object` is ViSP's `cMo`); the simulator applies
@@ -34,6 +36,7 @@ pub mod laws;
 pub mod linalg;
 pub mod scenario;
 pub mod sim;
+pub mod stage;
 pub mod task;
 pub mod tracking;
 

@@ -5,7 +5,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinesight_robot::description;
 use kinesight_sim::plant::{Integrator, Plant, PlantConfig};
-use kinesight_sim::robot::{JointCommand, Robot, SimulatedRobot};
+use kinesight_sim::robot::{JointCommand, JointDriver, SimulatedRobot};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;

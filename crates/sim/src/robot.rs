@@ -1,4 +1,4 @@
-//! The [`Robot`] trait (state, joint velocity / position / torque commands, limits) that the
+//! The [`JointDriver`] trait (state, joint velocity / position / torque commands, limits) that the
 //! simulated plant implements and a real driver can implement later, and [`SimulatedRobot`]: a
 //! [`Plant`] driven by a joint-level controller of `kinesight-control` (computed torque by
 //! default), so a visual servo's joint-velocity commands are followed through the dynamics, not
@@ -41,7 +41,7 @@ pub struct RobotLimits {
 }
 
 /// A robot at the joint level: what the servo loop sees of a simulated plant or a real arm.
-pub trait Robot {
+pub trait JointDriver {
     /// What can go wrong with a command or while time passes.
     type Error: std::error::Error + Send + Sync + 'static;
 
@@ -248,7 +248,7 @@ impl<C: JointController> SimulatedRobot<C> {
     }
 }
 
-impl<C: JointController> Robot for SimulatedRobot<C> {
+impl<C: JointController> JointDriver for SimulatedRobot<C> {
     type Error = PlantError;
 
     fn dof(&self) -> usize {

@@ -5,10 +5,7 @@
 #[global_allocator]
 static GLOBAL: kinesight_testkit::CountingAllocator = kinesight_testkit::CountingAllocator;
 
-mod calibration;
 mod contact;
+mod layers;
 mod plant;
-mod press;
 mod render;
-mod render_tags;
-mod scenario;

@@ -1,7 +1,7 @@
 //! The robot plant: energy drift of the free plant for both integrators against derived bounds
 //! (and their convergence orders), power balance with friction and torques, hard stops, torque
 //! saturation, the payload as a point mass (J^T m g), computed-torque tracking through the
-//! [`Robot`] trait, velocity commands with their tracking statistics, no allocation per step,
+//! [`JointDriver`] trait, velocity commands with their tracking statistics, no allocation per step,
 //! and errors that name the bad input.
 
 use kinesight_control::joint::{
@@ -11,7 +11,7 @@ use kinesight_robot::{DynamicsOptions, Frame, description};
 use kinesight_sim::plant::{
     HardStops, Integrator, LimitContact, Payload, Plant, PlantConfig, PlantError,
 };
-use kinesight_sim::robot::{JointCommand, Robot, SimulatedRobot};
+use kinesight_sim::robot::{JointCommand, JointDriver, SimulatedRobot};
 use kinesight_testkit::allocations;
 use nalgebra::{DVector, Vector3};
 

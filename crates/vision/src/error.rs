@@ -25,23 +25,17 @@ pub enum Error {
         reason: String,
     },
     /// A pixel buffer does not match the image size it is given with.
-    #[error("a {width}x{height} gray image needs {expected} bytes, the buffer has {actual}")]
-    ImageSize {
-        /// Width in pixels.
-        width: usize,
-        /// Height in pixels.
-        height: usize,
-        /// `width * height`.
-        expected: usize,
-        /// The buffer's length.
-        actual: usize,
-    },
+    #[error(transparent)]
+    ImageSize(#[from] kinesight_stage::image::ImageSizeError),
     /// A tag family name that is not one of the known families.
     #[error(
         "unknown tag family {0:?} (known: 16h5, 25h9, 36h10, 36h11, circle21h7, circle49h12, \
          custom48h12, standard41h12, standard52h13)"
     )]
     UnknownFamily(String),
+    /// A family's code table is not usable, or an id is not in it.
+    #[error(transparent)]
+    TagLayout(#[from] kinesight_stage::tag::TagLayoutError),
     /// A backend name that is neither `c` nor `kornia`.
     #[error("unknown AprilTag backend {0:?} (known: c, kornia)")]
     UnknownBackend(String),
@@ -111,4 +105,10 @@ pub enum PoseError {
     /// Hand-eye calibration input is unusable.
     #[error("hand-eye calibration: {0}")]
     HandEye(String),
+}
+
+impl From<kinesight_stage::tag::UnknownFamilyError> for Error {
+    fn from(e: kinesight_stage::tag::UnknownFamilyError) -> Self {
+        Error::UnknownFamily(e.0)
+    }
 }

@@ -11,6 +11,8 @@
 //!   nonlinear refinement).
 //! * [`moments`]: thresholding, connected components and region moments up to order 3.
 //! * [`image`](mod@image): 8-bit gray images, loaded from PNG and JPEG files.
+//! * [`perception`]: the closed loop's perception stage (a tag and its pose, the edges of a
+//!   square, a region's moments).
 //! * On OpenCV (feature `opencv`): [`calib`] (chessboard calibration), [`klt`] (corners and
 //!   tracking), [`lines`], [`video`] (video files and camera devices in, video files out).
 //!
@@ -35,6 +37,7 @@ pub mod klt;
 #[cfg(feature = "opencv")]
 pub mod lines;
 pub mod moments;
+pub mod perception;
 pub mod pose;
 #[cfg(feature = "opencv")]
 pub mod video;

@@ -21,3 +21,4 @@ mod lines;
 mod moments;
 #[cfg(feature = "kornia")]
 mod pose;
+mod tag_layout;

@@ -346,17 +346,30 @@ const CLIPPY_ARGS: &str = "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__";
 
 /// Heavy dependencies (packages of `cargo tree -e normal`) that only some crates may have: OpenCV
 /// and the AprilTag C library (image processing), rerun (logging), a network stack.
-const HEAVY: &[&str] =
-    &["opencv", "rerun", "re_sdk", "tokio", "mio", "hyper", "reqwest", "zenoh", "tonic", "ureq"];
+const HEAVY: &[&str] = &[
+    "opencv",
+    "apriltag-sys",
+    "rerun",
+    "re_sdk",
+    "tokio",
+    "mio",
+    "hyper",
+    "reqwest",
+    "zenoh",
+    "tonic",
+    "ureq",
+];
 
-/// The crates that may have heavy dependencies, and which. Every other workspace crate (a new one
-/// included) may have none, so that `cargo test -p kinesight-robot` stays a build of seconds.
+/// The crates that may have heavy dependencies, and which (their tests' included). Every other
+/// workspace crate (a new one included) may have none, so that `cargo test -p kinesight-robot`
+/// stays a build of seconds and changing the plant (kinesight-sim) does not build OpenCV.
 const HEAVY_ALLOWED: &[(&str, &[&str])] = &[
-    ("kinesight-vision", &["opencv"]),
+    ("kinesight-vision", &["opencv", "apriltag-sys"]),
     // through vision: replay of video files and live cameras
-    ("kinesight-dataset", &["opencv"]),
-    // through vision: the closed-loop scenarios' perception still lives in sim
-    ("kinesight-sim", &["opencv"]),
+    ("kinesight-dataset", &["opencv", "apriltag-sys"]),
+    // openblas-src's build script depends on openblas-build, which depends on ureq (to download
+    // OpenBLAS; unused with the `system` feature, and not optional upstream)
+    ("kinesight-identify", &["ureq"]),
     ("kinesight-viz", &["rerun", "re_sdk", "tokio", "mio", "hyper", "reqwest", "tonic", "ureq"]),
     ("kinesight-pipeline", HEAVY),
     ("kinesight", HEAVY),
@@ -374,7 +387,8 @@ fn check_layers() -> Result {
         }
         let allowed =
             HEAVY_ALLOWED.iter().find(|(name, _)| *name == member).map_or(&[][..], |(_, a)| *a);
-        let tree = cargo_tree(&["--package", member, "-e", "normal"])?;
+        // dev-dependencies too: `cargo test -p MEMBER` builds them
+        let tree = cargo_tree(&["--package", member, "-e", "normal,build,dev"])?;
         for package in tree.lines().filter_map(|l| l.split_whitespace().next()) {
             if HEAVY.contains(&package) && !allowed.contains(&package) {
                 wrong.push(format!("{member} depends on {package}"));

@@ -1,9 +1,9 @@
 //! A synthetic camera: 8-bit gray images of planar targets through the camera models of
 //! `kinesight-camera` (distortion included), with their exact ground truth.
 //!
-//! * [`Target`]: what is printed, in the target plane `z = 0`: AprilTags of the C library's
-//!   families (from its code tables, [`FamilyLayout`]), chessboards, dot grids, line stripes,
-//!   polygons, or the user's [`Primitive`]s.
+//! * [`Target`]: what is printed, in the target plane `z = 0`: AprilTags (from their family's
+//!   code table, a [`FamilyLayout`]: `kinesight_vision::apriltag::family_layout` reads the C
+//!   library's), chessboards, dot grids, line stripes, polygons, or the user's [`Primitive`]s.
 //! * [`Scene`]: targets with their `camera_from_target` poses on a background;
 //!   [`EyeInHand`] and [`EyeToHand`] compose those poses from the robot's `world_from_flange`.
 //! * [`Renderer`]: renders a scene through a [`Camera`](kinesight_camera::Camera) with exact area
@@ -20,16 +20,15 @@ mod geometry;
 mod post;
 mod raster;
 mod scene;
-mod tag_code;
 mod target;
 mod truth;
 
 use kinesight_camera::CameraError;
-use kinesight_vision::TagFamily;
+use kinesight_stage::tag::TagLayoutError;
 
+pub use kinesight_stage::tag::FamilyLayout;
 pub use raster::{Frame, RenderSettings, Renderer};
-pub use scene::{EyeInHand, EyeToHand, Scene, SceneObject};
-pub use tag_code::FamilyLayout;
+pub use scene::{EyeInHand, EyeToHand, Scene, SceneObject, facing_pose};
 pub use target::{
     CellGrid, Disc, Polygon, Primitive, Region, Stripe, TagStyle, Target, TargetKind,
 };
@@ -57,27 +56,9 @@ pub enum RenderError {
         /// What is wrong.
         reason: String,
     },
-    /// A tag family without a code table in the C library.
-    #[error("tag family {0} has no code table in the AprilTag C library")]
-    UnsupportedFamily(TagFamily),
-    /// A family's table from the C library is not usable.
-    #[error("tag family {family}: bad code table: {reason}")]
-    FamilyTable {
-        /// The family.
-        family: TagFamily,
-        /// What is wrong.
-        reason: String,
-    },
-    /// A tag id outside its family.
-    #[error("tag id {id} is not in {family} (ids 0..{codes})")]
-    InvalidTagId {
-        /// The family.
-        family: TagFamily,
-        /// The id asked for.
-        id: u32,
-        /// The family's number of codes.
-        codes: usize,
-    },
+    /// A tag id outside its family, or a family table that does not describe a grid.
+    #[error("tag: {0}")]
+    TagLayout(#[from] TagLayoutError),
     /// The image to render into does not have the camera's size.
     #[error("image is {}x{}, the camera's is {}x{}", found.0, found.1, expected.0, expected.1)]
     ImageSize {

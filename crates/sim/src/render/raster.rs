@@ -22,7 +22,7 @@
 
 use kinesight_camera::Camera;
 use kinesight_spatial::Pose;
-use kinesight_vision::GrayImage;
+use kinesight_stage::GrayImage;
 use nalgebra::{Matrix3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

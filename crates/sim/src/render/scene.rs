@@ -1,7 +1,8 @@
 //! Scenes (targets with their poses in the camera frame) and the hand-eye compositions that give
 //! those poses for a camera on the flange (eye-in-hand) or a target on the flange (eye-to-hand).
 
-use kinesight_spatial::Pose;
+use kinesight_spatial::{Pose, Rotation};
+use nalgebra::{Translation3, Unit, Vector3};
 
 use super::target::Target;
 
@@ -79,4 +80,16 @@ impl EyeToHand {
     pub fn camera_from_target(&self, world_from_flange: &Pose) -> Pose {
         self.world_from_camera.inverse() * self.world_from_target(world_from_flange)
     }
+}
+
+/// A pose looking at a target's printed face: the target's z axis towards the camera, its y axis
+/// up in the image, rolled by `roll` about the optical axis, tilted by `tilt` about the in-plane
+/// axis at angle `tilt_axis` from x, the target's origin at `t` in the camera frame (radians,
+/// metres).
+pub fn facing_pose(t: Vector3<f64>, roll: f64, tilt: f64, tilt_axis: f64) -> Pose {
+    let face = Rotation::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+    let roll = Rotation::from_axis_angle(&Vector3::z_axis(), roll);
+    let axis = Unit::new_normalize(Vector3::new(tilt_axis.cos(), tilt_axis.sin(), 0.0));
+    let tilt = Rotation::from_axis_angle(&axis, tilt);
+    Pose::from_parts(Translation3::from(t), tilt * face * roll)
 }

@@ -6,16 +6,16 @@
 //!
 //! Target coordinates: metres, `x` to the right and `y` up as the target is printed, `z` out of
 //! the printed face (towards a camera that sees it). This is the tag frame of
-//! [`kinesight_vision::pose::tag_object_points`]; a chessboard's and a dot grid's origin is their
+//! [`tag_object_points`]; a chessboard's and a dot grid's origin is their
 //! centre too. Gray levels are 8-bit reflectances (0 black, 255 white), scaled by the
 //! renderer's exposure.
 
-use kinesight_vision::TagFamily;
+use kinesight_stage::tag::{TagFamily, tag_object_points};
 use nalgebra::Point3;
 
 use super::RenderError;
 use super::geometry::{P2, twice_signed_area};
-use super::tag_code::FamilyLayout;
+use kinesight_stage::tag::FamilyLayout;
 
 /// A grid of `nx x ny` rectangular cells of uniform gray levels (tags, chessboards, sheets).
 #[derive(Debug, Clone, PartialEq)]
@@ -248,22 +248,22 @@ pub struct Target {
 }
 
 impl Target {
-    /// AprilTag `id` of `family`, the `width_at_border` square `size` metres wide (the
-    /// detector's corners; `tag_object_points(size)`), one white cell of margin.
-    pub fn tag(family: TagFamily, id: u32, size: f64) -> Result<Self, RenderError> {
-        Self::tag_with(family, id, size, &TagStyle::default())
+    /// AprilTag `id` of the family `layout` describes, the `width_at_border` square `size`
+    /// metres wide (the detector's corners; `tag_object_points(size)`), one white cell of margin.
+    pub fn tag(layout: &FamilyLayout, id: u32, size: f64) -> Result<Self, RenderError> {
+        Self::tag_with(layout, id, size, &TagStyle::default())
     }
 
     /// [`Target::tag`] with explicit colours and margin. The cells are those of the C
     /// library's `apriltag_to_image` (see [`FamilyLayout::cells`]).
     pub fn tag_with(
-        family: TagFamily,
+        layout: &FamilyLayout,
         id: u32,
         size: f64,
         style: &TagStyle,
     ) -> Result<Self, RenderError> {
         positive("tag size", size)?;
-        let layout = FamilyLayout::get(family)?;
+        layout.check()?;
         let cells = layout.cells(id)?;
         let tw = layout.total_width;
         let m = style.margin_cells;
@@ -280,9 +280,9 @@ impl Target {
         let off = (layout.border_start() + m) as f64 * cell;
         let origin = [-0.5 * size - off, 0.5 * size + off];
         let grid = CellGrid::new(origin, cell, cell, n, n, values)?;
-        let points = kinesight_vision::pose::tag_object_points(size).to_vec();
+        let points = tag_object_points(size).to_vec();
         Ok(Self {
-            kind: TargetKind::Tag { family, id, size },
+            kind: TargetKind::Tag { family: layout.family, id, size },
             primitives: vec![Primitive::Grid(grid)],
             points,
             lines: Vec::new(),

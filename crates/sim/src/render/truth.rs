@@ -4,7 +4,7 @@
 
 use kinesight_camera::Camera;
 use kinesight_spatial::Pose;
-use kinesight_vision::moments::{Moments, polygon_moments};
+use kinesight_stage::moments::{Moments, polygon_moments};
 use nalgebra::{Matrix2, Matrix3, Point2, Point3, Vector2};
 
 use super::RenderError;

@@ -44,7 +44,8 @@ impl std::fmt::Debug for CTagDetector {
     }
 }
 
-fn c_family(
+/// The C library's constructor and destructor of `family` (`None`: the build lacks it).
+pub(super) fn c_family(
     family: TagFamily,
 ) -> Option<(unsafe extern "C" fn() -> *mut sys::apriltag_family_t, FamilyDestroy)> {
     Some(match family {

@@ -20,6 +20,7 @@
 mod c_backend;
 #[cfg(feature = "kornia")]
 mod kornia_backend;
+mod layout;
 
 use std::fmt;
 use std::str::FromStr;
@@ -30,132 +31,11 @@ pub use c_backend::CTagDetector;
 pub(crate) use c_backend::decode_jpeg_pjpeg;
 #[cfg(feature = "kornia")]
 pub use kornia_backend::KorniaTagDetector;
+pub use layout::family_layout;
+
+pub use kinesight_stage::tag::{FamilyLayout, TagFamily, UnknownFamilyError};
 
 use crate::{Error, GrayImage};
-
-/// The AprilTag families. Not every backend has every family: [`TagFamily::Tag36h10`] is
-/// kornia-only (the C library's build in `apriltag-sys` has no tag36h10).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum TagFamily {
-    /// tag16h5 (30 codes; many false positives, keep a strict hamming filter).
-    Tag16h5,
-    /// tag25h9 (35 codes).
-    Tag25h9,
-    /// tag36h10 (2320 codes; kornia only).
-    Tag36h10,
-    /// tag36h11 (587 codes), the recommended family and ViSP's default.
-    Tag36h11,
-    /// tagCircle21h7 (38 codes).
-    TagCircle21h7,
-    /// tagCircle49h12 (65535 codes).
-    TagCircle49h12,
-    /// tagCustom48h12 (42211 codes).
-    TagCustom48h12,
-    /// tagStandard41h12 (2115 codes).
-    TagStandard41h12,
-    /// tagStandard52h13 (48714 codes).
-    TagStandard52h13,
-}
-
-impl TagFamily {
-    /// Every family.
-    pub const ALL: [TagFamily; 9] = [
-        TagFamily::Tag16h5,
-        TagFamily::Tag25h9,
-        TagFamily::Tag36h10,
-        TagFamily::Tag36h11,
-        TagFamily::TagCircle21h7,
-        TagFamily::TagCircle49h12,
-        TagFamily::TagCustom48h12,
-        TagFamily::TagStandard41h12,
-        TagFamily::TagStandard52h13,
-    ];
-
-    /// The C library's name (`tag36h11`, `tagCircle21h7`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            TagFamily::Tag16h5 => "tag16h5",
-            TagFamily::Tag25h9 => "tag25h9",
-            TagFamily::Tag36h10 => "tag36h10",
-            TagFamily::Tag36h11 => "tag36h11",
-            TagFamily::TagCircle21h7 => "tagCircle21h7",
-            TagFamily::TagCircle49h12 => "tagCircle49h12",
-            TagFamily::TagCustom48h12 => "tagCustom48h12",
-            TagFamily::TagStandard41h12 => "tagStandard41h12",
-            TagFamily::TagStandard52h13 => "tagStandard52h13",
-        }
-    }
-
-    /// The short name, `NNhM` (`36h11`, `21h7`, ...), as ViSP's file names and the CLI use it.
-    pub fn short_name(self) -> &'static str {
-        match self {
-            TagFamily::Tag16h5 => "16h5",
-            TagFamily::Tag25h9 => "25h9",
-            TagFamily::Tag36h10 => "36h10",
-            TagFamily::Tag36h11 => "36h11",
-            TagFamily::TagCircle21h7 => "21h7",
-            TagFamily::TagCircle49h12 => "49h12",
-            TagFamily::TagCustom48h12 => "48h12",
-            TagFamily::TagStandard41h12 => "41h12",
-            TagFamily::TagStandard52h13 => "52h13",
-        }
-    }
-
-    /// Number of data bits of a code.
-    pub fn bits(self) -> usize {
-        match self {
-            TagFamily::Tag16h5 => 16,
-            TagFamily::Tag25h9 => 25,
-            TagFamily::Tag36h10 | TagFamily::Tag36h11 => 36,
-            TagFamily::TagCircle21h7 => 21,
-            TagFamily::TagCircle49h12 => 49,
-            TagFamily::TagCustom48h12 => 48,
-            TagFamily::TagStandard41h12 => 41,
-            TagFamily::TagStandard52h13 => 52,
-        }
-    }
-
-    /// Number of codes (ids `0..codes()`).
-    pub fn codes(self) -> usize {
-        match self {
-            TagFamily::Tag16h5 => 30,
-            TagFamily::Tag25h9 => 35,
-            TagFamily::Tag36h10 => 2320,
-            TagFamily::Tag36h11 => 587,
-            TagFamily::TagCircle21h7 => 38,
-            TagFamily::TagCircle49h12 => 65535,
-            TagFamily::TagCustom48h12 => 42211,
-            TagFamily::TagStandard41h12 => 2115,
-            TagFamily::TagStandard52h13 => 48714,
-        }
-    }
-}
-
-impl fmt::Display for TagFamily {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for TagFamily {
-    type Err = Error;
-
-    /// Parses `36h11`, `tag36h11`, `Tag36H11`, `circle21h7`, `tagCircle21h7`, `21h7`,
-    /// `standard41h12`, `custom48h12`... (case-insensitive; the `tag`, `circle`, `standard` and
-    /// `custom` prefixes are optional since the `NNhM` part is unique).
-    fn from_str(s: &str) -> Result<Self, Error> {
-        let lower = s.trim().to_ascii_lowercase();
-        let mut rest = lower.as_str();
-        rest = rest.strip_prefix("tag").unwrap_or(rest);
-        for prefix in ["circle", "standard", "custom"] {
-            rest = rest.strip_prefix(prefix).unwrap_or(rest);
-        }
-        TagFamily::ALL
-            .into_iter()
-            .find(|f| f.short_name() == rest)
-            .ok_or_else(|| Error::UnknownFamily(s.to_string()))
-    }
-}
 
 /// Which detector implementation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -353,16 +233,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn family_names_parse() {
-        for f in TagFamily::ALL {
-            assert_eq!(f.name().parse::<TagFamily>().unwrap(), f);
-            assert_eq!(f.short_name().parse::<TagFamily>().unwrap(), f);
-        }
-        assert_eq!("Tag36H11".parse::<TagFamily>().unwrap(), TagFamily::Tag36h11);
-        assert_eq!("circle21h7".parse::<TagFamily>().unwrap(), TagFamily::TagCircle21h7);
-        assert!(matches!("36h12".parse::<TagFamily>(), Err(Error::UnknownFamily(_))));
-        assert!(matches!("".parse::<TagFamily>(), Err(Error::UnknownFamily(_))));
+    fn backend_names_parse() {
         assert_eq!("C".parse::<Backend>().unwrap(), Backend::C);
+        assert_eq!("kornia".parse::<Backend>().unwrap(), Backend::Kornia);
         assert!("opencv".parse::<Backend>().is_err());
     }
 }

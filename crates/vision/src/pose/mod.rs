@@ -21,6 +21,8 @@ use kinesight_camera::Intrinsics;
 use kinesight_spatial::Pose;
 use nalgebra::{Point2, Point3};
 
+pub use kinesight_stage::tag::tag_object_points;
+
 pub use homography::{apply_homography, homography_dlt};
 pub use planar::{orthonormalize_rotation, planar_pose};
 pub use pnp::{PnpSolution, RansacSettings, solve_pnp, solve_pnp_ransac};
@@ -52,20 +54,6 @@ impl PlanarPoses {
     pub fn ambiguity_ratio(&self) -> f64 {
         self.second.reprojection_error / self.best.reprojection_error
     }
-}
-
-/// The corners of a tag of side `tag_size` (the outer black square) in the tag frame, in the
-/// order of [`crate::TagDetection::corners`], ViSP's convention (`vpDetectorAprilTag`, z not
-/// aligned with the camera axis): `(-s/2, -s/2, 0)`, `(s/2, -s/2, 0)`, `(s/2, s/2, 0)`,
-/// `(-s/2, s/2, 0)`. The tag's z axis points out of the printed face, towards the camera.
-pub fn tag_object_points(tag_size: f64) -> [Point3<f64>; 4] {
-    let h = 0.5 * tag_size;
-    [
-        Point3::new(-h, -h, 0.0),
-        Point3::new(h, -h, 0.0),
-        Point3::new(h, h, 0.0),
-        Point3::new(-h, h, 0.0),
-    ]
 }
 
 /// Both poses of a tag of side `tag_size` (metres) from its 4 corners (pixels, OpenCV

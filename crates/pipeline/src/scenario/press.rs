@@ -1,6 +1,6 @@
-//! Vision then force (issue 9 part 3): the eye-in-hand camera servos the arm onto a plate
+//! Vision then force: the eye-in-hand camera servos the arm onto a plate
 //! carrying an AprilTag (IBVS on the corners the AprilTag 3 detector finds in rendered images,
-//! the stages of [`ClosedLoop`]), then the controller switches to force control on the same
+//! the stages of [`ClosedLoop`](crate::ClosedLoop)), then the controller switches to force control on the same
 //! plant: a guarded approach along the plate normal until the wrist sensor feels the plate,
 //! then parallel hybrid control (Fig. 5.12) presses along the normal while sliding along the
 //! plate.
@@ -27,7 +27,7 @@
 //! M_x^-1, the disturbance f_per of section B.10; cancelling it with its measurement is B.10's
 //! case 3/4 (`f_per_hat = f_per`).
 //!
-//! The plant is one [`Plant`](crate::plant::Plant) from start to end: the vision phase's arm
+//! The plant is one [`Plant`] from start to end: the vision phase's arm
 //! (computed torque at the control period on a plant stepping at `robot.plant_dt`) is handed,
 //! state and clock included, to the [`ContactSimulation`] of the force phases. The plant models
 //! the rigid bodies and the rotor inertias without the Puma's discontinuous Coulomb joint
@@ -47,12 +47,15 @@ use kinesight_spatial::{Pose, Rotation, Wrench};
 use nalgebra::{Matrix3, Translation3, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
-use super::ScenarioError;
-use super::run::{ClosedLoop, FrameRecord, ScenarioReport, StopReason};
+use kinesight_sim::contact::{ContactError, ContactSimulation, Plane, WrenchSensor};
+use kinesight_sim::plant::{Plant, PlantConfig, PlantError};
+use kinesight_sim::robot::{JointDriver as _, SimulatedRobot};
+use kinesight_stage::message::StopReason;
+
 use super::spec::{FeatureKind, Mount, PatternSpec, ScenarioSpec};
-use crate::contact::{ContactError, ContactSimulation, Plane, WrenchSensor};
-use crate::plant::{Plant, PlantConfig, PlantError};
-use crate::robot::{Robot as _, SimulatedRobot};
+use super::{ScenarioError, SimLoop, build_loop};
+use crate::lock_step::{ScenarioReport, StageFailure};
+use crate::supervisor::FrameRecord;
 
 /// The shipped vision-then-force scenario (the TOML form of [`PressSpec`]).
 pub const PRESS_PLATE: &str = r#"
@@ -231,6 +234,9 @@ pub enum PressError {
     /// The robot model.
     #[error("robot: {0}")]
     Robot(#[from] kinesight_robot::RobotError),
+    /// A stage of the vision phase failed.
+    #[error("vision phase: {0}")]
+    Stage(#[from] StageFailure),
 }
 
 /// The phase a record belongs to.
@@ -491,7 +497,7 @@ fn quintic(t: f64, t0: f64, duration: f64) -> (f64, f64, f64) {
 struct PressRun {
     spec: PressSpec,
     name: String,
-    closed: ClosedLoop,
+    closed: SimLoop,
     probe_model: Model,
     kinematics: KinematicsData,
     /// The plate's point and outward normal.
@@ -502,7 +508,7 @@ struct PressRun {
 impl PressRun {
     fn new(spec: &PressSpec, origin: &str) -> Result<Self, PressError> {
         spec.validate(origin)?;
-        let mut closed = ClosedLoop::new(&spec.approach, origin)?;
+        let mut closed = build_loop(&spec.approach, origin)?;
         let model = closed.stages.arm.model().clone();
         let mut probe_model = model.clone();
         probe_model.tool = model.tool * spec.probe.pose();
@@ -574,7 +580,7 @@ impl PressRun {
                 force_error: None,
                 slid: 0.0,
             });
-            let decision = self.closed.step()?;
+            let Some(decision) = self.closed.step()? else { break StopReason::EndOfSource };
             frames.push(decision.record);
             if let Some(s) = decision.stop {
                 break s;

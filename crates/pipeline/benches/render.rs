@@ -11,6 +11,7 @@ use kinesight_camera::{Camera, Distortion};
 use kinesight_sim::render::{RenderSettings, Renderer, Scene, Target, ground_truth};
 use kinesight_spatial::{Pose, Rotation};
 use kinesight_vision::TagFamily;
+use kinesight_vision::apriltag::family_layout;
 use nalgebra::{Translation3, Unit, Vector3};
 
 fn facing(t: Vector3<f64>, roll: f64, tilt: f64) -> Pose {
@@ -26,7 +27,7 @@ fn bench(c: &mut Criterion) {
     let mut tag = Scene::new(128);
     // 0.08 m at 0.21 m with f = 536 px: about 200 px across.
     tag.add(
-        Target::tag(TagFamily::Tag36h11, 42, 0.08).unwrap(),
+        Target::tag(family_layout(TagFamily::Tag36h11).unwrap(), 42, 0.08).unwrap(),
         facing(Vector3::new(0.01, -0.005, 0.21), 0.4, 30f64.to_radians()),
     );
     let mut board = Scene::new(128);

@@ -1,10 +1,12 @@
 //! The scenario file: what is simulated, what is servoed, when to stop.
 
 use kinesight_servo::scenario::{GainSpec, PoseSpec};
+pub use kinesight_servo::stage::FeatureKind;
 use kinesight_servo::task::InteractionChoice;
 use serde::{Deserialize, Serialize};
 
 use super::ScenarioError;
+pub use crate::supervisor::FaultPolicy;
 
 /// A closed-loop, image-based scenario (one TOML file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -188,22 +190,6 @@ pub struct ServoSpec {
     pub tracking_mu: Option<f64>,
 }
 
-/// The feature set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FeatureKind {
-    /// IBVS on the 4 tag corners (normalized points [6.16], depths from the estimated pose).
-    TagCorners,
-    /// PBVS from the estimated tag pose (`c*tc`, theta-u), [6.70]-[6.72].
-    Pbvs,
-    /// 2 1/2-D: the image point of the tag centre, log(Z/Z*), theta-u [6.73]-[6.76].
-    TwoHalfD,
-    /// IBVS on the 4 lines of a square (rho, theta) [6.31].
-    SquareLines,
-    /// Moments of a polygon's region: normalized area, centroid, orientation [6.34]-[6.40].
-    PolygonMoments,
-}
-
 /// When the run ends.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -218,17 +204,6 @@ pub struct StopSpec {
     /// iteration limit.
     #[serde(default)]
     pub on_fault: FaultPolicy,
-}
-
-/// What a fault (features lost, a singular law) does after the arm is stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FaultPolicy {
-    /// End the run.
-    #[default]
-    Stop,
-    /// Hold the arm and go on measuring.
-    Wait,
 }
 
 fn finite_positive(origin: &str, field: &str, x: f64) -> Result<(), ScenarioError> {
@@ -296,7 +271,7 @@ impl ScenarioSpec {
         for (k, t) in self.targets.iter().enumerate() {
             match &t.pattern {
                 PatternSpec::Apriltag { family, size, .. } => {
-                    if family.parse::<kinesight_vision::TagFamily>().is_err() {
+                    if family.parse::<kinesight_stage::TagFamily>().is_err() {
                         return bad(
                             &format!("targets[{k}].pattern.family"),
                             format!("unknown tag family {family:?}"),
@@ -355,6 +330,11 @@ impl ScenarioSpec {
                     self.servo.features
                 ),
             );
+        }
+        if self.servo.features == FeatureKind::PolygonMoments
+            && self.camera.mount == Mount::EyeToHand
+        {
+            return bad("servo.features", "polygon moments are servoed eye-in-hand only".into());
         }
         if let Some(mu) = self.servo.tracking_mu {
             finite_positive(origin, "servo.tracking_mu", mu)?;

@@ -4,14 +4,15 @@
 use std::f64::consts::PI;
 
 use kinesight_camera::Camera;
-use kinesight_sim::render::{FamilyLayout, RenderSettings, Renderer, Scene, Target};
+use kinesight_sim::render::{RenderSettings, Renderer, Scene, Target, facing_pose};
 use kinesight_spatial::Pose;
+use kinesight_vision::apriltag::family_layout;
 use kinesight_vision::{CTagDetector, DetectorConfig, TagDetector, TagFamily};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::render::{distorted, facing_pose, pinhole};
+use crate::render_moments::{distorted, pinhole};
 
 /// The corners of a tag target's painted area (its bounds) in the image, or None.
 fn bounds_in_image(camera: &Camera, target: &Target, pose: &Pose, margin: f64) -> bool {
@@ -88,12 +89,13 @@ fn tag_corner_errors_sized(
     let mut renderer = Renderer::new(camera, RenderSettings::default()).unwrap();
     let mut frame = renderer.new_frame();
     let mut detector = CTagDetector::new(DetectorConfig::for_family(family)).unwrap();
-    let codes = FamilyLayout::get(family).unwrap().ncodes() as u32;
+    let layout = family_layout(family).unwrap();
+    let codes = layout.ncodes() as u32;
     let size = 0.08;
     let mut stats = CornerStats { errors: Vec::new(), missed: 0 };
     for _ in 0..n {
         let id = rng.random_range(0..codes);
-        let target = Target::tag(family, id, size).unwrap();
+        let target = Target::tag(layout, id, size).unwrap();
         let pose =
             random_tag_pose(&mut rng, &camera, &target, size, min_px, max_px, 50f64.to_radians());
         let mut scene = Scene::new(128);

@@ -2,13 +2,14 @@
 
 use std::path::PathBuf;
 
-use kinesight_sim::scenario::{Scenario, StopReason};
+use kinesight_pipeline::scenario::Scenario;
+use kinesight_stage::{LostReason, StopReason};
 
 fn scenario_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../calib/scenarios")
 }
 
-fn run(name: &str) -> kinesight_sim::scenario::ScenarioReport {
+fn run(name: &str) -> kinesight_pipeline::ScenarioReport {
     let path = scenario_dir().join(format!("{name}.toml"));
     let scenario = Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
     let report = scenario.run().unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -42,7 +43,7 @@ fn dump_first_frame() {
     let name = std::env::var("SCENARIO").unwrap_or("ibvs-apriltag".into());
     let s = Scenario::from_file(&scenario_dir().join(format!("{name}.toml"))).unwrap();
     let mut l = s.build().unwrap();
-    let d = l.step().unwrap();
+    let d = l.step().unwrap().unwrap();
     eprintln!("{:?} {:?}", d.record, d.stop);
     let img = &l.stages.source.last_frame().image;
     let mut out = format!("P5\n{} {}\n255\n", img.width(), img.height()).into_bytes();
@@ -125,13 +126,13 @@ fn bad_fields_are_named() {
     assert!(e.contains("robot.q0") && e.contains("2 values"), "{e}");
 }
 
-/// A spec built in code (its fields are public) is checked by `ClosedLoop::new` too: each bad
+/// A spec built in code (its fields are public) is checked by `build_loop` too: each bad
 /// combination is an error naming the field, never a panic.
 #[test]
-fn closed_loop_new_checks_a_spec_built_in_code() {
-    use kinesight_sim::scenario::{ClosedLoop, Mount, PatternSpec};
+fn build_loop_checks_a_spec_built_in_code() {
+    use kinesight_pipeline::scenario::{Mount, PatternSpec, ScenarioSpec, build_loop};
     let good = Scenario::from_toml_str(&default_text(), "test.toml").unwrap().spec;
-    let error = |spec: &kinesight_sim::scenario::ScenarioSpec| match ClosedLoop::new(spec, "code") {
+    let error = |spec: &ScenarioSpec| match build_loop(spec, "code") {
         Ok(_) => panic!("accepted: {spec:?}"),
         Err(e) => e.to_string(),
     };
@@ -185,7 +186,7 @@ fn tag_out_of_view_stops_the_arm_at_once() {
     let mut speed_before = 0.0;
     for _ in 0..100 {
         speed_before = l.stages.arm.robot.plant().state().qd.norm();
-        let d = l.step().unwrap();
+        let d = l.step().unwrap().expect("a simulated camera never ends");
         if d.stop.is_some() {
             decision = Some(d);
             break;
@@ -193,7 +194,9 @@ fn tag_out_of_view_stops_the_arm_at_once() {
     }
     let d = decision.expect("the tag must leave the view within 100 frames");
     match &d.stop {
-        Some(StopReason::FeaturesLost { reason }) => assert!(reason.contains("not detected")),
+        Some(StopReason::FeaturesLost { reason }) => {
+            assert_eq!(*reason, LostReason::TagNotDetected { id: 7 })
+        }
         other => panic!("{other:?}"),
     }
     assert!(d.qd.iter().all(|&x| x == 0.0), "the command after the loss must be zero");
@@ -219,10 +222,10 @@ fn every_shipped_scenario_is_embedded() {
         .collect();
     files.sort();
     let mut shipped: Vec<String> =
-        kinesight_sim::scenario::SHIPPED.iter().map(|(n, _)| n.to_string()).collect();
+        kinesight_pipeline::scenario::SHIPPED.iter().map(|(n, _)| n.to_string()).collect();
     shipped.sort();
     assert_eq!(files, shipped);
-    for (name, _) in kinesight_sim::scenario::SHIPPED {
+    for (name, _) in kinesight_pipeline::scenario::SHIPPED {
         let s = Scenario::load(name).unwrap();
         assert_eq!(&s.spec.name, name, "the file's name field matches its file name");
     }

@@ -1,5 +1,5 @@
-//! Closed-loop scenarios: an arm (the [`Plant`](crate::plant::Plant) under computed torque), a
-//! camera rendering real images ([`render`](crate::render)), the AprilTag detector and pose
+//! Closed-loop scenarios: an arm (the `kinesight_sim` plant under computed torque), a camera
+//! rendering real images (`kinesight_sim::render`), the AprilTag detector and pose
 //! estimation of `kinesight-vision`, and a visual task of `kinesight-servo`, run in lock step.
 //!
 //! A scenario is one TOML file ([`ScenarioSpec`]); its errors name the file and the field:
@@ -24,31 +24,22 @@
 //! feature_error_px = 0.1
 //! ```
 //!
-//! Each frame ([`ClosedLoop::step`]): the renderer draws the scene from the camera's true pose,
-//! the detector measures it, the law turns the feature error into joint velocities through the
-//! arm's Jacobian, and the plant follows them for one frame period at its own rate (40 steps of
-//! 1 ms at 25 Hz) through the computed-torque controller. The desired features are measured on
-//! an image rendered at the desired pose (teach by showing), so a detector bias common to both
-//! images cancels, as it does on a real cell.
+//! Each frame ([`ClosedLoop::step`](crate::ClosedLoop::step)): the renderer draws the scene
+//! from the camera's true pose, the detector measures it, the law turns the feature error into
+//! joint velocities through the arm's Jacobian, and the plant follows them for one frame period
+//! at its own rate (40 steps of 1 ms at 25 Hz) through the computed-torque controller. The
+//! desired features are measured on an image rendered at the desired pose (teach by showing),
+//! so a detector bias common to both images cancels, as it does on a real cell.
 
-mod law;
-mod perception;
+mod build;
 mod press;
-mod run;
-mod source;
 mod spec;
 
-pub use law::ServoLaw;
-pub use perception::{Measurement, Perception};
+pub use build::{BACKGROUND, SimLoop, SimStages, build_loop};
 pub use press::{
     ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
     PressReport, PressScenario, PressSpec, SensorSpec,
 };
-pub use run::{
-    Arm, ArmState, ClosedLoop, Decision, FrameRecord, ScenarioReport, Stages, StopReason,
-    Supervisor,
-};
-pub use source::SceneSource;
 pub use spec::{
     CameraSpec, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom,
     ServoSpec, StartSpec, StopSpec, TargetSpec,
@@ -78,22 +69,25 @@ pub enum ScenarioError {
     Projection(#[from] kinesight_camera::ProjectionError),
     /// The plant or its controller.
     #[error("plant: {0}")]
-    Plant(#[from] crate::plant::PlantError),
+    Plant(#[from] kinesight_sim::plant::PlantError),
     /// The renderer.
     #[error("renderer: {0}")]
-    Render(#[from] crate::render::RenderError),
-    /// The detector or pose estimation.
-    #[error("perception: {0}")]
+    Render(#[from] kinesight_sim::render::RenderError),
+    /// The tag family or its code table.
+    #[error("tags: {0}")]
     Vision(#[from] kinesight_vision::Error),
-    /// The line detector (OpenCV).
-    #[error("line detection: {0}")]
-    Lines(#[from] kinesight_vision::CvError),
-    /// Pose estimation.
-    #[error("pose estimation: {0}")]
-    Pose(#[from] kinesight_vision::PoseError),
-    /// The visual task.
-    #[error("servo: {0}")]
-    Servo(#[from] kinesight_servo::ServoError),
+    /// A tag family name.
+    #[error("tags: {0}")]
+    Family(#[from] kinesight_stage::tag::UnknownFamilyError),
+    /// The perception stage.
+    #[error("perception: {0}")]
+    Perception(#[from] kinesight_vision::perception::PerceptionError),
+    /// A stage that refused its set-up (or failed measuring the desired image).
+    #[error("{0}")]
+    Setup(kinesight_stage::StageError),
+    /// A stage failed while running.
+    #[error(transparent)]
+    Run(#[from] crate::lock_step::StageFailure),
 }
 
 impl ScenarioError {
@@ -162,12 +156,12 @@ impl Scenario {
 
     /// Builds the closed loop (loads the robot and camera, renders and measures the desired
     /// image).
-    pub fn build(&self) -> Result<ClosedLoop, ScenarioError> {
-        ClosedLoop::new(&self.spec, &self.origin)
+    pub fn build(&self) -> Result<SimLoop, ScenarioError> {
+        build_loop(&self.spec, &self.origin)
     }
 
     /// Builds and runs the loop to its end.
-    pub fn run(&self) -> Result<ScenarioReport, ScenarioError> {
-        self.build()?.run()
+    pub fn run(&self) -> Result<crate::ScenarioReport, ScenarioError> {
+        Ok(self.build()?.run()?)
     }
 }

@@ -1,9 +1,10 @@
-//! Vision then force (issue 9 part 3): IBVS on rendered images brings the probe above an
+//! Vision then force: IBVS on rendered images brings the probe above an
 //! AprilTag plate, then a guarded approach and parallel hybrid control press 10 N and slide.
 
-use kinesight_sim::scenario::{
-    PRESS_PLATE, PressOutcome, PressPhase, PressReport, PressScenario, StopReason,
+use kinesight_pipeline::scenario::{
+    PRESS_PLATE, PressOutcome, PressPhase, PressReport, PressScenario,
 };
+use kinesight_stage::StopReason;
 
 /// The shipped scenario with text replacements (each must apply).
 fn run_with(replacements: &[(&str, &str)]) -> PressReport {

@@ -1,0 +1,3 @@
+//! kinesight-stage's integration tests, one binary.
+
+mod tag;
