@@ -11,3 +11,7 @@ mod press;
 mod render_moments;
 mod render_tags;
 mod scenario;
+mod stages;
+mod support {
+    pub mod toy_stages;
+}
