@@ -4,7 +4,9 @@
 //! percentiles, dropped frames), readably or as JSON; `--record DIR` writes the run as a
 //! dataset. The run streams to rerun (kinesight-viz's entity tree): `kinesight.rrd` by default,
 //! `--rrd PATH` elsewhere, `--no-rrd` not at all, `--spawn` a viewer, `--connect [URL]` a running
-//! one. Feature-level scenarios (crates/servo/scenarios, the ViSP cases V1-V24) run too and print
+//! one. `--source DIR` replays a recorded dataset through the scenario's perception, law and
+//! supervisor (its joint states as the arm when it has them, the camera alone otherwise) and
+//! gives, per frame, the command the law would have sent. Feature-level scenarios (crates/servo/scenarios, the ViSP cases V1-V24) run too and print
 //! their checks (no rerun stream). Exits non-zero when a run does not converge or fails.
 
 use std::path::PathBuf;
@@ -32,6 +34,11 @@ pub struct RunArgs {
     /// Record the run (frames, ground truth, joints) as a dataset in this folder.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Replay this recorded dataset (datasets/README.md) instead of the simulated camera and
+    /// arm: the scenario gives the target, the features, the law and the robot model; the frame
+    /// records' `qd_command` is the command the law computes for each recorded frame.
+    #[arg(long, value_name = "DIR")]
+    pub source: Option<PathBuf>,
     #[command(flatten)]
     pub rerun: RerunArgs,
     /// Print the summary as JSON.
@@ -118,7 +125,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         return run_feature_level(&args);
     }
     let scenario = sim_scenario::Scenario::load(&args.scenario)?;
-    let stages = scenario.build().with_context(|| format!("setting up {}", args.scenario))?;
     let config = PipelineConfig {
         mode: match args.mode {
             ModeArg::LockStep => Mode::LockStep,
@@ -137,8 +143,22 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(options) = &rerun {
         sinks.push(Box::new(RerunSink::new(options.clone())));
     }
-    let summary = kinesight_pipeline::run(stages.into_stages(), &config, sinks)
-        .with_context(|| format!("running {}", scenario.origin))?;
+    let summary = match &args.source {
+        None => {
+            let stages =
+                scenario.build().with_context(|| format!("setting up {}", args.scenario))?;
+            kinesight_pipeline::run(stages.into_stages(), &config, sinks)
+        }
+        Some(dir) => {
+            let dataset = kinesight_dataset::Dataset::open(dir)?;
+            let stages = sim_scenario::build_replay(&scenario.spec, &scenario.origin, dataset)
+                .with_context(|| {
+                    format!("replaying {} through {}", dir.display(), args.scenario)
+                })?;
+            kinesight_pipeline::run(stages.into_stages(), &config, sinks)
+        }
+    }
+    .with_context(|| format!("running {}", scenario.origin))?;
     if args.json {
         let mut v = serde_json::to_value(&summary)?;
         if !args.frames
@@ -152,6 +172,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     match &summary.report.stop {
         StopReason::Converged => Ok(()),
+        // a replay computes a command for every recorded frame: reaching the end is its goal
+        StopReason::EndOfSource if args.source.is_some() => Ok(()),
         StopReason::MaxIterations => bail!(
             "{} did not converge in {} frames",
             summary.report.name,

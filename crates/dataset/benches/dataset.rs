@@ -8,9 +8,7 @@ use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinesight_camera::{Camera, Intrinsics};
-use kinesight_dataset::{
-    Dataset, DatasetWriter, FrameRecord, ReplayConfig, Replayer, WriterOptions,
-};
+use kinesight_dataset::{Dataset, DatasetWriter, FrameRow, ReplayConfig, Replayer, WriterOptions};
 use kinesight_vision::{DetectorConfig, GrayImage, load_gray};
 
 fn sequence_dir() -> Option<PathBuf> {
@@ -58,7 +56,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("write_frame_640x480", |b| {
         b.iter(|| {
             t += 1.0 / 30.0;
-            writer.write_frame(&image, &FrameRecord::at(t).with_joints(&q)).unwrap()
+            writer.write_frame(&image, &FrameRow::at(t).with_joints(&q)).unwrap()
         })
     });
     let size = std::fs::metadata(dir.join("frames/000000.png")).unwrap().len();

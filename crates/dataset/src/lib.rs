@@ -23,6 +23,9 @@
 //!   dataset. [`Dataset::open`] refuses a video file ([`DatasetError::VideoUnsupported`]): it
 //!   carries no camera model.
 //!
+//! * [`DatasetSource`] and [`RecordedArm`]: a recording as the closed loop's frame source and
+//!   arm (its frames, timestamps and joint states), for `kinesight run --source DIR`.
+//!
 //! Conventions: pixels in OpenCV's convention (pixel centres at integer coordinates), poses
 //! named for what they map (`camera_from_target` is ViSP's `cMo`), pose vectors
 //! `(tx, ty, tz, theta-u)` [6.44], SI units.
@@ -35,6 +38,7 @@ mod error;
 pub mod format;
 mod reader;
 pub mod replay;
+mod stages;
 pub mod visp_rbt;
 mod writer;
 
@@ -47,4 +51,5 @@ pub use replay::{
     FrameReport, FrameTiming, Progress, ReplayConfig, ReplayEvent, ReplaySummary, Replayer,
     SkippedFrame, TagObservation, TagPose, replay,
 };
-pub use writer::{DatasetWriter, FrameRecord, WriterOptions};
+pub use stages::{DatasetSource, RecordedArm};
+pub use writer::{DatasetWriter, FrameRow, WriterOptions};

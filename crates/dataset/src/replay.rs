@@ -534,7 +534,7 @@ impl Replayer {
         record: &mut Option<&mut crate::DatasetWriter>,
     ) -> Result<(Vec<TagObservation>, FrameTiming), DatasetError> {
         if let Some(writer) = record {
-            writer.write_frame(image, &crate::FrameRecord::at(timestamp))?;
+            writer.write_frame(image, &crate::FrameRow::at(timestamp))?;
         }
         if (image.width(), image.height()) != (camera.width as usize, camera.height as usize) {
             return Err(DatasetError::invalid(

@@ -25,7 +25,7 @@ use serde_json::Value;
 use crate::error::DatasetError;
 use crate::format::FrameMeta;
 use crate::reader::Dataset;
-use crate::writer::{DatasetWriter, FrameRecord, WriterOptions};
+use crate::writer::{DatasetWriter, FrameRow, WriterOptions};
 
 /// The camera file of the layout.
 pub const CAMERA_JSON: &str = "cam.json";
@@ -299,7 +299,7 @@ pub fn convert(src: impl AsRef<Path>, dst: impl AsRef<Path>) -> Result<Dataset, 
     let seq = VispRbtSequence::open(src)?;
     let mut writer = DatasetWriter::create(&dst, &seq.camera, WriterOptions::default())?;
     for frame in &seq.frames {
-        let record = FrameRecord {
+        let record = FrameRow {
             index: Some(frame.index),
             timestamp: None,
             camera_from_target: frame.camera_from_target,

@@ -36,7 +36,7 @@ pub struct WriterOptions {
 
 /// What is known about a frame besides its pixels, for [`DatasetWriter::write_frame`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FrameRecord<'a> {
+pub struct FrameRow<'a> {
     /// The frame's index; `None` (default) takes the one after the last frame written (0 for
     /// the first). It must be greater than the last one.
     pub index: Option<u64>,
@@ -48,7 +48,7 @@ pub struct FrameRecord<'a> {
     pub joints: Option<&'a [f64]>,
 }
 
-impl<'a> FrameRecord<'a> {
+impl<'a> FrameRow<'a> {
     /// A frame taken at `timestamp` seconds.
     pub fn at(timestamp: f64) -> Self {
         Self { timestamp: Some(timestamp), ..Self::default() }
@@ -161,7 +161,7 @@ impl DatasetWriter {
     pub fn write_frame(
         &mut self,
         image: &GrayImage,
-        record: &FrameRecord<'_>,
+        record: &FrameRow<'_>,
     ) -> Result<u64, DatasetError> {
         let index = self.check(record)?;
         let (w, h) = (image.width(), image.height());
@@ -196,7 +196,7 @@ impl DatasetWriter {
     pub fn copy_frame(
         &mut self,
         source: impl AsRef<Path>,
-        record: &FrameRecord<'_>,
+        record: &FrameRow<'_>,
     ) -> Result<u64, DatasetError> {
         let source = source.as_ref();
         let index = self.check(record)?;
@@ -231,7 +231,7 @@ impl DatasetWriter {
     }
 
     /// Checks a record; returns the frame's index.
-    fn check(&self, record: &FrameRecord<'_>) -> Result<u64, DatasetError> {
+    fn check(&self, record: &FrameRow<'_>) -> Result<u64, DatasetError> {
         let index = match (record.index, self.last_index) {
             (Some(i), Some(last)) if i <= last => {
                 return Err(DatasetError::invalid(
@@ -301,7 +301,7 @@ impl DatasetWriter {
     fn append_row(
         &mut self,
         index: u64,
-        record: &FrameRecord<'_>,
+        record: &FrameRow<'_>,
         name: &str,
     ) -> Result<(), DatasetError> {
         self.row.clear();

@@ -7,7 +7,7 @@ use crate::common;
 use std::path::Path;
 
 use kinesight_dataset::{
-    Dataset, DatasetError, DatasetWriter, FrameRecord, ReplayConfig, ReplayEvent, WriterOptions,
+    Dataset, DatasetError, DatasetWriter, FrameRow, ReplayConfig, ReplayEvent, WriterOptions,
     replay,
 };
 
@@ -23,7 +23,7 @@ fn record(dir: &Path, n: usize) {
         let q = [0.1 * k as f64, -0.2];
         w.write_frame(
             &common::noise_image(W, H, k as u64),
-            &FrameRecord::at(k as f64).with_joints(&q),
+            &FrameRow::at(k as f64).with_joints(&q),
         )
         .unwrap();
     }
@@ -47,7 +47,7 @@ fn missing_and_corrupt_frames_are_skipped_by_name() {
         WriterOptions::default(),
     )
     .unwrap();
-    other.write_frame(&common::noise_image(W + 2, H, 9), &FrameRecord::at(0.0)).unwrap();
+    other.write_frame(&common::noise_image(W + 2, H, 9), &FrameRow::at(0.0)).unwrap();
     std::fs::copy(tmp.path().join("other/frames/000000.png"), frames.join("000004.png")).unwrap();
 
     let ds = Dataset::open(tmp.path()).unwrap();

@@ -5,7 +5,7 @@ use crate::common;
 
 use kinesight_camera::Camera;
 use kinesight_dataset::{
-    Dataset, DatasetError, DatasetWriter, FrameRecord, Layout, WriterOptions, format,
+    Dataset, DatasetError, DatasetWriter, FrameRow, Layout, WriterOptions, format,
 };
 use kinesight_spatial::{pose_from_vector, pose_to_vector};
 use nalgebra::Vector6;
@@ -38,7 +38,7 @@ fn write_then_read_back_exactly() {
     let images: Vec<_> = (0..6).map(|k| common::noise_image(W, H, k as u64 + 1)).collect();
     for (k, img) in images.iter().enumerate() {
         let (t, pose, q) = record_values(k);
-        let mut record = FrameRecord::at(t);
+        let mut record = FrameRow::at(t);
         // frame 2 without ground truth, frame 4 without joints, frame 5 without a timestamp
         if k != 2 {
             record = record.with_pose_vector(pose);
@@ -112,7 +112,7 @@ fn pose_ground_truth_round_trip() {
     let mut writer = DatasetWriter::create(tmp.path(), &camera, WriterOptions::default()).unwrap();
     let pose = pose_from_vector(&Vector6::new(0.1, -0.2, 0.9, 0.3, -0.4, 2.5));
     writer
-        .write_frame(&common::noise_image(64, 48, 9), &FrameRecord::at(0.0).with_pose(&pose))
+        .write_frame(&common::noise_image(64, 48, 9), &FrameRow::at(0.0).with_pose(&pose))
         .unwrap();
     drop(writer);
     let ds = Dataset::open(tmp.path()).unwrap();
@@ -130,9 +130,7 @@ fn cut_short_recording_keeps_what_was_written() {
     let camera = common::small_camera(W as u32, H as u32);
     let mut writer = DatasetWriter::create(tmp.path(), &camera, WriterOptions::default()).unwrap();
     for k in 0..3 {
-        writer
-            .write_frame(&common::noise_image(W, H, 100 + k), &FrameRecord::at(k as f64))
-            .unwrap();
+        writer.write_frame(&common::noise_image(W, H, 100 + k), &FrameRow::at(k as f64)).unwrap();
     }
     // The rows are in the file while the writer is still alive (no buffering).
     let ds = Dataset::open(tmp.path()).unwrap();
@@ -150,18 +148,15 @@ fn copied_frames_are_byte_identical() {
     let camera = common::small_camera(W as u32, H as u32);
     let src_dir = tmp.path().join("src");
     let mut first = DatasetWriter::create(&src_dir, &camera, WriterOptions::default()).unwrap();
-    first.write_frame(&common::noise_image(W, H, 5), &FrameRecord::at(0.5)).unwrap();
+    first.write_frame(&common::noise_image(W, H, 5), &FrameRow::at(0.5)).unwrap();
     first.finish().unwrap();
     let src = src_dir.join("frames/000000.png");
 
     let dst = tmp.path().join("dst");
     let mut writer = DatasetWriter::create(&dst, &camera, WriterOptions::default()).unwrap();
-    let idx = writer.copy_frame(&src, &FrameRecord::at(1.0).with_index(40)).unwrap();
+    let idx = writer.copy_frame(&src, &FrameRow::at(1.0).with_index(40)).unwrap();
     assert_eq!(idx, 40);
-    assert_eq!(
-        writer.write_frame(&common::noise_image(W, H, 6), &FrameRecord::at(2.0)).unwrap(),
-        41
-    );
+    assert_eq!(writer.write_frame(&common::noise_image(W, H, 6), &FrameRow::at(2.0)).unwrap(), 41);
     writer.finish().unwrap();
     assert_eq!(std::fs::read(&src).unwrap(), std::fs::read(dst.join("frames/000040.png")).unwrap());
     let ds = Dataset::open(&dst).unwrap();
@@ -179,22 +174,21 @@ fn writer_refuses_bad_input() {
     let mut w = DatasetWriter::create(tmp.path(), &camera, options).unwrap();
     let img = common::noise_image(W, H, 1);
     let msg = |e: DatasetError| e.to_string();
-    let e = w.write_frame(&common::noise_image(W + 1, H, 1), &FrameRecord::at(0.0)).unwrap_err();
+    let e = w.write_frame(&common::noise_image(W + 1, H, 1), &FrameRow::at(0.0)).unwrap_err();
     assert!(msg(e).contains("65x48"));
-    let e = w.write_frame(&img, &FrameRecord::at(f64::NAN)).unwrap_err();
+    let e = w.write_frame(&img, &FrameRow::at(f64::NAN)).unwrap_err();
     assert!(msg(e).contains("timestamp"));
-    let e = w.write_frame(&img, &FrameRecord::at(0.0).with_joints(&[1.0])).unwrap_err();
+    let e = w.write_frame(&img, &FrameRow::at(0.0).with_joints(&[1.0])).unwrap_err();
     assert!(msg(e).contains("joints"));
-    let e =
-        w.write_frame(&img, &FrameRecord::at(0.0).with_joints(&[1.0, f64::INFINITY])).unwrap_err();
+    let e = w.write_frame(&img, &FrameRow::at(0.0).with_joints(&[1.0, f64::INFINITY])).unwrap_err();
     assert!(msg(e).contains("q2"));
     let nan_pose = Vector6::new(0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0);
-    let e = w.write_frame(&img, &FrameRecord::at(0.0).with_pose_vector(nan_pose)).unwrap_err();
+    let e = w.write_frame(&img, &FrameRow::at(0.0).with_pose_vector(nan_pose)).unwrap_err();
     assert!(msg(e).contains("camera_from_target"));
-    assert_eq!(w.write_frame(&img, &FrameRecord::at(5.0)).unwrap(), 0);
-    let e = w.write_frame(&img, &FrameRecord::at(4.0)).unwrap_err();
+    assert_eq!(w.write_frame(&img, &FrameRow::at(5.0)).unwrap(), 0);
+    let e = w.write_frame(&img, &FrameRow::at(4.0)).unwrap_err();
     assert!(msg(e).contains("earlier"), "decreasing timestamp");
-    let e = w.write_frame(&img, &FrameRecord::at(6.0).with_index(0)).unwrap_err();
+    let e = w.write_frame(&img, &FrameRow::at(6.0).with_index(0)).unwrap_err();
     assert!(msg(e).contains("index"));
     // refused frames left no row behind
     assert_eq!(w.frames_written(), 1);

@@ -6,7 +6,7 @@ use crate::common;
 
 use kinesight_camera::{Camera, Intrinsics};
 use kinesight_dataset::{
-    Dataset, DatasetWriter, FrameRecord, ReplayConfig, ReplayEvent, TagPose, WriterOptions, replay,
+    Dataset, DatasetWriter, FrameRow, ReplayConfig, ReplayEvent, TagPose, WriterOptions, replay,
 };
 use kinesight_spatial::{Pose, pose_from_vector};
 use kinesight_vision::pose::{project_points, tag_object_points};
@@ -82,7 +82,7 @@ fn record_then_replay_gives_the_same_detections_and_the_ground_truth() {
     let tmp = common::scratch();
     let mut w = DatasetWriter::create(tmp.path(), &cam, WriterOptions::default()).unwrap();
     for (k, (img, p)) in frames.iter().zip(&truth).enumerate() {
-        w.write_frame(img, &FrameRecord::at(k as f64 / 30.0).with_pose(p)).unwrap();
+        w.write_frame(img, &FrameRow::at(k as f64 / 30.0).with_pose(p)).unwrap();
     }
     w.finish().unwrap();
 
@@ -149,7 +149,7 @@ fn frame_reports_as_json() {
     let truth = poses();
     let tmp = common::scratch();
     let mut w = DatasetWriter::create(tmp.path(), &cam, WriterOptions::default()).unwrap();
-    w.write_frame(&render(&tag, &truth[1], &cam.intrinsics), &FrameRecord::at(2.5)).unwrap();
+    w.write_frame(&render(&tag, &truth[1], &cam.intrinsics), &FrameRow::at(2.5)).unwrap();
     drop(w);
     let ds = Dataset::open(tmp.path()).unwrap();
     let mut json = Vec::new();

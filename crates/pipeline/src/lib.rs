@@ -28,8 +28,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod channel;
+mod free_camera;
 mod lock_step;
 mod record;
+#[cfg(feature = "rerun")]
 mod rerun_sink;
 mod run;
 pub mod scenario;
@@ -39,10 +41,13 @@ mod supervisor;
 mod threads;
 
 pub use channel::{Latest, LatestReceiver, latest};
+pub use free_camera::FreeCamera;
 /// The rerun logging layer the [`RerunSink`] uses (its options, viewers, entity paths).
+#[cfg(feature = "rerun")]
 pub use kinesight_viz as viz;
 pub use lock_step::{ClosedLoop, ScenarioReport, StageFailure, Stages};
 pub use record::RecordSink;
+#[cfg(feature = "rerun")]
 pub use rerun_sink::RerunSink;
 pub use run::{Mode, PipelineConfig, PipelineError, run};
 pub use sink::{

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use kinesight_dataset::{DatasetWriter, FrameRecord, WriterOptions};
+use kinesight_dataset::{DatasetWriter, FrameRow, WriterOptions};
 
 use crate::sink::{FrameLog, RunInfo, Sink, SinkError, Summary};
 
@@ -32,7 +32,7 @@ impl Sink for RecordSink {
     fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError> {
         let writer = self.writer.as_mut().ok_or("the recorder was not started")?;
         let q: Vec<f64> = log.arm.q.iter().copied().collect();
-        let mut record = FrameRecord::at(log.arm.time).with_joints(&q);
+        let mut record = FrameRow::at(log.arm.time).with_joints(&q);
         if let Some(truth) = &log.frame.truth {
             record = record.with_pose(&truth.camera_from_target);
         }

@@ -10,6 +10,7 @@ mod pipeline;
 mod press;
 mod render_moments;
 mod render_tags;
+mod replay;
 mod scenario;
 mod stages;
 mod support {

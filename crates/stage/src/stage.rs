@@ -89,3 +89,55 @@ pub trait Arm: Send {
     /// Tracking statistics so far.
     fn statistics(&self) -> ArmStatistics;
 }
+
+impl<T: FrameSource + ?Sized> FrameSource for Box<T> {
+    fn frame(&mut self, arm: &ArmState) -> Result<Option<&Frame>, StageError> {
+        (**self).frame(arm)
+    }
+}
+
+impl<T: Perception + ?Sized> Perception for Box<T> {
+    fn measure(&mut self, image: &GrayImage) -> Result<Measurement, StageError> {
+        (**self).measure(image)
+    }
+}
+
+impl<T: Law + ?Sized> Law for Box<T> {
+    fn command(
+        &mut self,
+        measurement: &Measurement,
+        arm: &ArmState,
+    ) -> Result<LawOutput<'_>, StageError> {
+        (**self).command(measurement, arm)
+    }
+    fn image_error_px(&self, measurement: &Measurement) -> f64 {
+        (**self).image_error_px(measurement)
+    }
+    fn camera_twist(&self, qd: &[f64], arm: &ArmState) -> Option<[f64; 6]> {
+        (**self).camera_twist(qd, arm)
+    }
+    fn desired(&self) -> &Measurement {
+        (**self).desired()
+    }
+}
+
+impl<T: Arm + ?Sized> Arm for Box<T> {
+    fn dof(&self) -> usize {
+        (**self).dof()
+    }
+    fn state(&mut self) -> Result<ArmState, StageError> {
+        (**self).state()
+    }
+    fn control_period(&self) -> f64 {
+        (**self).control_period()
+    }
+    fn command(&mut self, command: Command<'_>) -> Result<(), StageError> {
+        (**self).command(command)
+    }
+    fn step(&mut self) -> Result<(), StageError> {
+        (**self).step()
+    }
+    fn statistics(&self) -> ArmStatistics {
+        (**self).statistics()
+    }
+}

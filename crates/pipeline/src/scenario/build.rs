@@ -35,6 +35,36 @@ pub type SimLoop = ClosedLoop<SceneSource, TargetPerception, ServoLaw, Simulated
 /// desired image; `origin` names the scenario in errors.
 pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, ScenarioError> {
     spec.validate(origin)?;
+    let model = load_model(spec, origin)?;
+    let camera = Camera::load(&spec.camera.file)?;
+    let config = PlantConfig { dt: spec.robot.plant_dt, ..PlantConfig::default() };
+    let mut robot =
+        SimulatedRobot::with_computed_torque(model.clone(), config, spec.robot.controller_omega)?;
+    let mut source = scene_source(spec, origin, camera, &model)?;
+    let q0 = initial_joints(spec, origin, &model, &source)?;
+    robot.set_state(&q0, &vec![0.0; model.dof()])?;
+    let mounting = source.mounting();
+    let (perception, law, supervisor) =
+        servo_stages(spec, origin, camera, &mut source, mounting, model.dof())?;
+    let arm = SimulatedArm::new(robot, model.clone())?;
+    let mut stages = Stages::new(
+        spec.name.clone(),
+        source,
+        perception,
+        law,
+        arm,
+        supervisor,
+        camera,
+        Some(model),
+        1.0 / spec.camera.frame_rate,
+    )
+    .map_err(ScenarioError::Setup)?;
+    stages.target_outline = target_outline(&stages.source);
+    Ok(ClosedLoop::new(stages))
+}
+
+/// The robot of the scenario, its joint velocity limits checked against it.
+pub(super) fn load_model(spec: &ScenarioSpec, origin: &str) -> Result<Model, ScenarioError> {
     let model = kinesight_robot::description::load(&spec.robot.file)?;
     if let Some(v) = &spec.robot.max_joint_velocity
         && v.len() != model.dof()
@@ -44,13 +74,25 @@ pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, Scenario
             format!("field `robot.max_joint_velocity`: {} values for {}", v.len(), model.dof()),
         ));
     }
-    let camera = Camera::load(&spec.camera.file)?;
-    let config = PlantConfig { dt: spec.robot.plant_dt, ..PlantConfig::default() };
-    let mut robot =
-        SimulatedRobot::with_computed_torque(model.clone(), config, spec.robot.controller_omega)?;
-    let mut source = scene_source(spec, origin, camera, &model)?;
-    let q0 = initial_joints(spec, origin, &model, &source)?;
-    robot.set_state(&q0, &vec![0.0; model.dof()])?;
+    Ok(model)
+}
+
+/// Target 0's outline in its own frame (the 3-D view).
+pub(super) fn target_outline(source: &SceneSource) -> Vec<nalgebra::Point3<f64>> {
+    source.target(0).map(|t| t.object_points().to_vec()).unwrap_or_default()
+}
+
+/// Perception, the law (its desired features measured on the image `source` renders at the
+/// desired pose) and the supervisor of the scenario, for a camera mounted as `mounting` on an
+/// arm of `dof` joints.
+pub(super) fn servo_stages(
+    spec: &ScenarioSpec,
+    origin: &str,
+    camera: Camera,
+    source: &mut SceneSource,
+    mounting: Mounting,
+    dof: usize,
+) -> Result<(TargetPerception, ServoLaw, Supervisor), ScenarioError> {
     let mut perception = TargetPerception::new(camera, perception_target(spec)?)?;
     let desired_pose = spec.servo.desired.pose();
     let desired_frame = source.render_relative(&desired_pose)?;
@@ -69,7 +111,7 @@ pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, Scenario
         gain: spec.servo.gain,
         tracking_mu: spec.servo.tracking_mu,
     };
-    let law = ServoLaw::new(&law_config, camera, desired, source.mounting(), model.dof())
+    let law = ServoLaw::new(&law_config, camera, desired, mounting, dof)
         .map_err(|e| ScenarioError::spec(origin, format!("the law: {e}")))?;
     let supervisor = Supervisor::new(SupervisorConfig {
         threshold_px: spec.stop.feature_error_px,
@@ -79,23 +121,7 @@ pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, Scenario
         on_fault: spec.stop.on_fault,
     })
     .map_err(ScenarioError::Setup)?;
-    let arm = SimulatedArm::new(robot, model.clone())?;
-    let stages = Stages::new(
-        spec.name.clone(),
-        source,
-        perception,
-        law,
-        arm,
-        supervisor,
-        camera,
-        Some(model),
-        1.0 / spec.camera.frame_rate,
-    )
-    .map_err(ScenarioError::Setup)?;
-    let mut stages = stages;
-    stages.target_outline =
-        stages.source.target(0).map(|t| t.object_points().to_vec()).unwrap_or_default();
-    Ok(ClosedLoop::new(stages))
+    Ok((perception, law, supervisor))
 }
 
 fn perception_target(spec: &ScenarioSpec) -> Result<PerceptionTarget, ScenarioError> {
@@ -109,7 +135,7 @@ fn perception_target(spec: &ScenarioSpec) -> Result<PerceptionTarget, ScenarioEr
 }
 
 /// The camera's mounting and the scene of the scenario's targets.
-fn scene_source(
+pub(super) fn scene_source(
     spec: &ScenarioSpec,
     origin: &str,
     camera: Camera,

@@ -33,6 +33,7 @@
 
 mod build;
 mod press;
+mod replay;
 mod spec;
 
 pub use build::{BACKGROUND, SimLoop, SimStages, build_loop};
@@ -40,6 +41,7 @@ pub use press::{
     ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
     PressReport, PressScenario, PressSpec, SensorSpec,
 };
+pub use replay::{ReplayLoop, build_replay};
 pub use spec::{
     CameraSpec, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom,
     ServoSpec, StartSpec, StopSpec, TargetSpec,
@@ -82,6 +84,9 @@ pub enum ScenarioError {
     /// The perception stage.
     #[error("perception: {0}")]
     Perception(#[from] kinesight_vision::perception::PerceptionError),
+    /// The recording replayed.
+    #[error("dataset: {0}")]
+    Dataset(#[from] kinesight_dataset::DatasetError),
     /// A stage that refused its set-up (or failed measuring the desired image).
     #[error("{0}")]
     Setup(kinesight_stage::StageError),

@@ -1,0 +1,65 @@
+//! A recording through a scenario's perception, law and supervisor: the frames and timestamps
+//! of a dataset, its joint states as the arm when it has them (no arm otherwise: the camera
+//! alone, [`FreeCamera`]), and per frame the command the law would have sent.
+//!
+//! The scenario gives what a recording cannot: the servoed target, the features and the law,
+//! the desired pose (the desired image is rendered through the dataset's camera, as the
+//! simulated scenario renders it), the robot model the joints are read on, the stop settings.
+
+use kinesight_dataset::{Dataset, DatasetSource, RecordedArm};
+use kinesight_servo::stage::ServoLaw;
+use kinesight_spatial::Pose;
+use kinesight_stage::message::Mounting;
+use kinesight_stage::stage::Arm;
+use kinesight_vision::perception::TargetPerception;
+
+use super::build::{load_model, scene_source, servo_stages, target_outline};
+use super::{ScenarioError, ScenarioSpec};
+use crate::free_camera::FreeCamera;
+use crate::lock_step::{ClosedLoop, Stages};
+
+/// The loop of a replay: the recorded frames, the scenario's perception and law, the recorded
+/// joints or no arm.
+pub type ReplayLoop = ClosedLoop<DatasetSource, TargetPerception, ServoLaw, Box<dyn Arm>>;
+
+/// The loop that replays `dataset` through the scenario `spec` (`origin` names it in errors).
+/// With joints recorded for every frame (as many as the scenario's robot has), the arm is
+/// [`RecordedArm`] and the law's command joint velocities; without, the arm is the camera
+/// alone and the command its twist.
+pub fn build_replay(
+    spec: &ScenarioSpec,
+    origin: &str,
+    dataset: Dataset,
+) -> Result<ReplayLoop, ScenarioError> {
+    spec.validate(origin)?;
+    let model = load_model(spec, origin)?;
+    let camera = *dataset.camera();
+    // the simulated scene, through the dataset's camera, only to render the desired image
+    let mut scene = scene_source(spec, origin, camera, &model)?;
+    let frame_period = 1.0 / spec.camera.frame_rate;
+    let with_joints = dataset.joint_count() > 0;
+    let (arm, mounting, model): (Box<dyn Arm>, Mounting, _) = if with_joints {
+        let arm = RecordedArm::new(&dataset, model.clone(), frame_period, spec.robot.plant_dt)?;
+        (Box::new(arm), scene.mounting(), Some(model))
+    } else {
+        let camera_only = Mounting::EyeInHand { flange_from_camera: Pose::identity() };
+        let arm = FreeCamera::new(frame_period).map_err(ScenarioError::Setup)?;
+        (Box::new(arm), camera_only, None)
+    };
+    let (perception, law, supervisor) =
+        servo_stages(spec, origin, camera, &mut scene, mounting, arm.dof())?;
+    let mut stages = Stages::new(
+        format!("{} (replay of {})", spec.name, dataset.dir().display()),
+        DatasetSource::new(dataset),
+        perception,
+        law,
+        arm,
+        supervisor,
+        camera,
+        model,
+        frame_period,
+    )
+    .map_err(ScenarioError::Setup)?;
+    stages.target_outline = target_outline(&scene);
+    Ok(ClosedLoop::new(stages))
+}

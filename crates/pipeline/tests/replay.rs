@@ -1,0 +1,149 @@
+//! A recorded run through the loop again: `--record` of the default scenario, replayed with its
+//! joint states, gives the run's records (commands bit for bit); without joints, the law's
+//! command is the camera twist, which for the Puma's square, invertible Jacobian `M = cVe eJe`
+//! is parallel to the twist the recorded joint velocities gave the camera:
+//! `M (L M)^+ e = L^+ e` when `L` has full column rank. Only the adaptive gain differs, as it
+//! is evaluated on `||J1^+ e||_inf` (ViSP's `vpServo`), joint velocities in one case, the camera
+//! twist in the other.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use kinesight_dataset::{Dataset, DatasetWriter, FrameRow, WriterOptions};
+use kinesight_pipeline::scenario::{Scenario, build_replay};
+use kinesight_pipeline::{FrameLog, PipelineConfig, RecordSink, Sink, SinkError, run};
+use kinesight_stage::StopReason;
+
+fn scenario(frames: usize) -> Scenario {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../calib/scenarios/ibvs-apriltag.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("max_iterations = 400", &format!("max_iterations = {frames}"));
+    Scenario::from_toml_str(&text, "ibvs-apriltag").unwrap()
+}
+
+/// Keeps the camera twist of every frame.
+struct Twists(Arc<Mutex<Vec<Option<[f64; 6]>>>>);
+
+impl Sink for Twists {
+    fn frame(&mut self, log: &FrameLog) -> Result<(), SinkError> {
+        self.0.lock().unwrap().push(log.camera_twist);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_recorded_run_replays_to_its_own_commands() {
+    let s = scenario(40);
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("run");
+    let twists = Arc::new(Mutex::new(Vec::new()));
+    let sinks: Vec<Box<dyn Sink>> =
+        vec![Box::new(RecordSink::new(&rec)), Box::new(Twists(twists.clone()))];
+    let original =
+        run(s.build().unwrap().into_stages(), &PipelineConfig::default(), sinks).unwrap().report;
+    assert_eq!((original.iterations, &original.stop), (40, &StopReason::MaxIterations));
+
+    let dataset = Dataset::open(&rec).unwrap();
+    assert_eq!(dataset.len(), 40);
+    let replay = build_replay(&s.spec, &s.origin, dataset).unwrap().run().unwrap();
+    assert_eq!(replay.stop, original.stop);
+    assert_eq!(replay.iterations, original.iterations);
+    for (a, b) in original.frames.iter().zip(&replay.frames) {
+        let k = a.iteration;
+        assert_eq!(a.q, b.q, "frame {k}: the recorded joints");
+        assert_eq!(a.qd_command, b.qd_command, "frame {k}: the command, bit for bit");
+        assert_eq!(a.image_error_px.to_bits(), b.image_error_px.to_bits(), "frame {k}");
+        assert_eq!(a.error_norm.to_bits(), b.error_norm.to_bits(), "frame {k}");
+        assert_eq!(a.time, b.time, "frame {k}: the recorded timestamp");
+        // the true pose comes back through the recorded pose vector (theta-u): to rounding
+        assert!((a.translation_error - b.translation_error).abs() < 1e-12, "frame {k}");
+    }
+
+    // the same frames without joints: the camera alone, its command the camera twist
+    let bare = dir.path().join("bare");
+    let source = Dataset::open(&rec).unwrap();
+    let mut writer =
+        DatasetWriter::create(&bare, source.camera(), WriterOptions::default()).unwrap();
+    for (k, meta) in source.frames().iter().enumerate() {
+        writer.copy_frame(source.frame_path(k), &FrameRow::at(meta.timestamp.unwrap())).unwrap();
+    }
+    writer.finish().unwrap();
+    let camera_only = build_replay(&s.spec, &s.origin, Dataset::open(&bare).unwrap()).unwrap();
+    assert_eq!(camera_only.stages.model, None);
+    let report = camera_only.run().unwrap();
+    assert_eq!(report.iterations, 40);
+    let twists = twists.lock().unwrap();
+    let v = nalgebra::Vector6::from_column_slice(&report.frames[0].qd_command);
+    let w = nalgebra::Vector6::from(twists[0].unwrap());
+    assert!(v.norm() > 1e-3, "the camera is asked to move: {v:?}");
+    let ratio = v.dot(&w) / w.dot(&w);
+    assert!((v - ratio * w).norm() < 1e-9 * v.norm(), "not parallel: {v:?} vs {w:?}");
+    // both gains lie between lambda(inf) = 0.6 and lambda(0) = 2
+    assert!((0.3..=3.4).contains(&ratio), "{ratio}");
+}
+
+#[test]
+fn a_dataset_that_does_not_fit_the_scenario_is_refused() {
+    let s = scenario(5);
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("three-joints");
+    let dataset = Dataset::open(&rec);
+    assert!(dataset.is_err(), "no dataset yet");
+    let camera = kinesight_camera::Camera::load(&s.spec.camera.file).unwrap();
+    let mut writer =
+        DatasetWriter::create(&rec, &camera, WriterOptions { joints: 3, ..Default::default() })
+            .unwrap();
+    let image =
+        kinesight_stage::GrayImage::filled(camera.width as usize, camera.height as usize, 9);
+    writer.write_frame(&image, &FrameRow::at(0.0).with_joints(&[0.0, 0.1, 0.2])).unwrap();
+    writer.finish().unwrap();
+    match build_replay(&s.spec, &s.origin, Dataset::open(&rec).unwrap()) {
+        Ok(_) => panic!("a 3-joint recording replayed on a 6-joint robot"),
+        Err(e) => assert!(e.to_string().contains("3 joints, the robot 6"), "{e}"),
+    }
+}
+
+/// ViSP's real AprilTag-grid sequence (no joints: the camera alone) with IBVS on its tag 0,
+/// the desired view the first frame's pose 15 cm farther: every frame gives a command, and the
+/// camera is asked to back away (`v_z < 0`, the optical axis pointing at the tag).
+#[test]
+fn visp_rbt_sequence_replays_with_ibvs_on_its_tag() {
+    let Some(root) = kinesight_testkit::testdata("visp-images-rbt-apriltag-seq") else { return };
+    let dataset = Dataset::open(root.join("rbt/sequence")).unwrap();
+    let frames = dataset.len();
+    assert_eq!(dataset.joint_count(), 0);
+    let text = r#"
+name = "visp-rbt-ibvs"
+[robot]
+file = "puma560"
+q0 = [0.0, 0.5, -2.0, 0.0, -1.0, 0.0]
+[camera]
+file = "visp-apriltag"
+flange_from_camera = { translation = [0.0, 0.0, 0.05] }
+[[targets]]
+pattern = { kind = "apriltag", family = "36h11", id = 0, size = 0.0955 }
+pose = { translation = [0.0, 0.0, 0.0] }
+[servo]
+features = "tag-corners"
+desired = { translation = [-0.174, -0.267, 1.112], theta_u_deg = [171.685, 2.999, 47.109] }
+interaction = "current"
+gain = 0.5
+[stop]
+max_iterations = 1000
+feature_error_px = 0.001
+on_fault = "wait"
+"#;
+    let s = Scenario::from_toml_str(text, "visp-rbt-ibvs").unwrap();
+    let report = build_replay(&s.spec, &s.origin, dataset).unwrap().run().unwrap();
+    assert_eq!(report.stop, StopReason::EndOfSource);
+    assert_eq!(report.iterations, frames, "every frame accounted for");
+    for f in &report.frames {
+        assert_eq!(f.held, None, "frame {}: tag 0 is in every frame", f.iteration);
+        assert_eq!(f.qd_command.len(), 6);
+        assert!(f.qd_command.iter().all(|v| v.is_finite()), "{:?}", f.qd_command);
+        assert!(f.qd_command[2] < -1e-3, "frame {}: backs away: {:?}", f.iteration, f.qd_command);
+        assert!(f.image_error_px > 1.0 && f.image_error_px.is_finite());
+    }
+}
