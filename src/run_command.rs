@@ -206,10 +206,15 @@ fn print_summary(s: &Summary, record: Option<&PathBuf>, rerun: Option<&Recording
         1e3 * r.final_translation_error,
         r.final_rotation_error_deg
     );
-    println!(
-        "  joint tracking:  velocity error max {:.3e} rad/s, rms {:.3e} rad/s; {} joint-stop hits",
-        r.max_velocity_tracking_error, r.rms_velocity_tracking_error, r.joint_limit_hits
-    );
+    if r.max_velocity_tracking_error.is_nan() {
+        println!("  joint tracking:  none (the arm is a recording or the camera alone)");
+    } else {
+        println!(
+            "  joint tracking:  velocity error max {:.3e} rad/s, rms {:.3e} rad/s; {} joint-stop \
+             hits",
+            r.max_velocity_tracking_error, r.rms_velocity_tracking_error, r.joint_limit_hits
+        );
+    }
     let l = &s.latency;
     println!("  latency (ms)      p50      p90      p99      max");
     for (name, p) in [

@@ -526,3 +526,21 @@ fn run_streams_to_a_running_viewer() {
     assert_eq!(rows(&printed, "/plots/error_norm", "Scalars:scalars"), frames);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shipped recording of the default scenario (datasets/ibvs-apriltag) replays through the
+/// loop on a fresh clone: every frame gives a command, and the recorded run's convergence
+/// comes back at its last frame.
+#[test]
+fn run_replays_the_shipped_recording() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/ibvs-apriltag");
+    let v = json(&["run", "--source", dir, "--no-rrd", "--json", "--frames"]);
+    let report = &v["report"];
+    assert_eq!(report["stop"]["kind"], "converged", "{report}");
+    assert_eq!(report["iterations"], 154);
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 154);
+    for f in frames {
+        assert_eq!(f["qd_command"].as_array().unwrap().len(), 6);
+    }
+    assert!(report["final_image_error_px"].as_f64().unwrap() < 0.05);
+}
