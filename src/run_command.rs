@@ -34,11 +34,14 @@ pub struct RunArgs {
     /// Record the run (frames, ground truth, joints) as a dataset in this folder.
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Replay this recorded dataset (datasets/README.md) instead of the simulated camera and
-    /// arm: the scenario gives the target, the features, the law and the robot model; the frame
-    /// records' `qd_command` is the command the law computes for each recorded frame.
-    #[arg(long, value_name = "DIR")]
-    pub source: Option<PathBuf>,
+    /// Frames from elsewhere than the simulated camera: a recorded dataset `DIR`
+    /// (datasets/README.md; its joints as the arm when it has them), a video file
+    /// `video:FILE` or a live camera `camera:N` (OpenCV; seen through the scenario's camera
+    /// model, the camera alone as the arm). The scenario gives the target, the features, the
+    /// law and the robot model; the frame records' `qd_command` is the command the law
+    /// computes for each frame.
+    #[arg(long, value_name = "DIR|video:FILE|camera:N")]
+    pub source: Option<String>,
     #[command(flatten)]
     pub rerun: RerunArgs,
     /// Print the summary as JSON.
@@ -149,14 +152,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                 scenario.build().with_context(|| format!("setting up {}", args.scenario))?;
             kinesight_pipeline::run(stages.into_stages(), &config, sinks)
         }
-        Some(dir) => {
-            let dataset = kinesight_dataset::Dataset::open(dir)?;
-            let stages = sim_scenario::build_replay(&scenario.spec, &scenario.origin, dataset)
-                .with_context(|| {
-                    format!("replaying {} through {}", dir.display(), args.scenario)
-                })?;
-            kinesight_pipeline::run(stages.into_stages(), &config, sinks)
-        }
+        Some(source) => run_on_source(source, &scenario, &config, sinks)?,
     }
     .with_context(|| format!("running {}", scenario.origin))?;
     if args.json {
@@ -185,6 +181,38 @@ pub fn run(args: RunArgs) -> Result<()> {
             summary.report.iterations
         ),
     }
+}
+
+/// The scenario's perception and law on frames from `source` (`DIR`, `video:FILE`, `camera:N`).
+fn run_on_source(
+    source: &str,
+    scenario: &sim_scenario::Scenario,
+    config: &PipelineConfig,
+    sinks: Vec<Box<dyn Sink>>,
+) -> Result<Result<Summary, kinesight_pipeline::PipelineError>> {
+    let (spec, origin) = (&scenario.spec, scenario.origin.as_str());
+    let context = || format!("setting up {origin} on {source}");
+    let reader = if let Some(file) = source.strip_prefix("video:") {
+        kinesight_vision::VideoReader::open_file(file)?
+    } else if let Some(index) = source.strip_prefix("camera:") {
+        let index: u32 =
+            index.parse().with_context(|| format!("camera:{index}: not a device number"))?;
+        kinesight_vision::VideoReader::open_device(index)?
+    } else {
+        let dataset = kinesight_dataset::Dataset::open(source)?;
+        let stages = sim_scenario::build_replay(spec, origin, dataset).with_context(context)?;
+        return Ok(kinesight_pipeline::run(stages.into_stages(), config, sinks));
+    };
+    let camera = kinesight_camera::Camera::load(&spec.camera.file)?;
+    let frames = kinesight_dataset::VideoFrameSource::new(
+        reader,
+        camera.width as usize,
+        camera.height as usize,
+    );
+    let name = format!("{} (on {source})", spec.name);
+    let stages = sim_scenario::build_on_source(spec, origin, name, frames, camera, None)
+        .with_context(context)?;
+    Ok(kinesight_pipeline::run(stages.into_stages(), config, sinks))
 }
 
 /// Where the run's rerun recording goes without `--rrd`.

@@ -51,5 +51,7 @@ pub use replay::{
     FrameReport, FrameTiming, Progress, ReplayConfig, ReplayEvent, ReplaySummary, Replayer,
     SkippedFrame, TagObservation, TagPose, replay,
 };
+#[cfg(feature = "opencv")]
+pub use stages::VideoFrameSource;
 pub use stages::{DatasetSource, RecordedArm};
 pub use writer::{DatasetWriter, FrameRow, WriterOptions};

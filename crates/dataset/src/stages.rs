@@ -184,3 +184,57 @@ impl Arm for RecordedArm {
         }
     }
 }
+
+/// The frames of a video file or a live camera (OpenCV's videoio, feature `opencv`), with the
+/// container's timestamps (a device's: the loop's clock); the run ends when the file does, or
+/// when a device stops delivering. A frame whose size is not the camera model's is an error.
+#[cfg(feature = "opencv")]
+pub struct VideoFrameSource {
+    reader: kinesight_vision::VideoReader,
+    size: (usize, usize),
+    frame: Frame,
+}
+
+#[cfg(feature = "opencv")]
+impl VideoFrameSource {
+    /// The frames of `reader`, taken with a camera of `width` x `height` pixels.
+    pub fn new(reader: kinesight_vision::VideoReader, width: usize, height: usize) -> Self {
+        let image = GrayImage::filled(width, height, 0);
+        Self {
+            reader,
+            size: (width, height),
+            frame: Frame { index: 0, time: 0.0, image, truth: None },
+        }
+    }
+}
+
+#[cfg(feature = "opencv")]
+impl std::fmt::Debug for VideoFrameSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VideoFrameSource").field("source", self.reader.source()).finish()
+    }
+}
+
+#[cfg(feature = "opencv")]
+impl FrameSource for VideoFrameSource {
+    fn frame(&mut self, arm: &ArmState) -> Result<Option<&Frame>, StageError> {
+        let index = self.reader.frames_read() as usize;
+        let Some(time) = self.reader.read(&mut self.frame.image)? else { return Ok(None) };
+        let (w, h) = (self.frame.image.width(), self.frame.image.height());
+        if (w, h) != self.size {
+            return Err(format!(
+                "{} frame {index} is {w}x{h}, the camera model {}x{}",
+                self.reader.source(),
+                self.size.0,
+                self.size.1
+            )
+            .into());
+        }
+        self.frame.index = index;
+        self.frame.time = match self.reader.source() {
+            kinesight_vision::VideoSource::File(_) => time,
+            kinesight_vision::VideoSource::Device(_) => arm.time,
+        };
+        Ok(Some(&self.frame))
+    }
+}

@@ -147,3 +147,48 @@ on_fault = "wait"
         assert!(f.image_error_px > 1.0 && f.image_error_px.is_finite());
     }
 }
+
+/// The shipped recording as a Motion-JPEG video file through the loop (OpenCV's videoio, the
+/// camera alone as the arm): a command per frame, the first within 2% of the one computed on
+/// the lossless frames (JPEG moves the corners by a fraction of a pixel).
+#[test]
+fn a_video_file_runs_through_the_loop() {
+    use kinesight_dataset::{DatasetSource, VideoFrameSource};
+    use kinesight_pipeline::scenario::build_on_source;
+    let s = scenario(400);
+    let shipped = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../datasets/ibvs-apriltag");
+    let dataset = Dataset::open(&shipped).unwrap();
+    let camera = *dataset.camera();
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("clip.avi");
+    let mut writer = kinesight_vision::VideoWriter::mjpeg(&clip, w, h, 25.0).unwrap();
+    for k in 0..12 {
+        writer.write(&dataset.load_frame(k).unwrap()).unwrap();
+    }
+    writer.finish().unwrap();
+
+    let reader = kinesight_vision::VideoReader::open_file(&clip).unwrap();
+    let video = VideoFrameSource::new(reader, w, h);
+    let l = build_on_source(&s.spec, &s.origin, "video".into(), video, camera, None).unwrap();
+    let report = l.run().unwrap();
+    assert_eq!(report.stop, StopReason::EndOfSource);
+    assert_eq!(report.iterations, 12, "every frame of the file");
+    let lossless = build_on_source(
+        &s.spec,
+        &s.origin,
+        "lossless".into(),
+        DatasetSource::new(dataset),
+        camera,
+        None,
+    )
+    .unwrap()
+    .run()
+    .unwrap();
+    let a = nalgebra::Vector6::from_column_slice(&report.frames[0].qd_command);
+    let b = nalgebra::Vector6::from_column_slice(&lossless.frames[0].qd_command);
+    assert!(b.norm() > 1e-3);
+    assert!((a - b).norm() < 0.02 * b.norm(), "{a:?} vs {b:?}");
+    // frame k at k frame periods of the loop (25 Hz)
+    assert!((report.frames[11].time - 11.0 / 25.0).abs() < 1e-6, "{}", report.frames[11].time);
+}

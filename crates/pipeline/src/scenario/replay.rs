@@ -6,11 +6,12 @@
 //! the desired pose (the desired image is rendered through the dataset's camera, as the
 //! simulated scenario renders it), the robot model the joints are read on, the stop settings.
 
+use kinesight_camera::Camera;
 use kinesight_dataset::{Dataset, DatasetSource, RecordedArm};
 use kinesight_servo::stage::ServoLaw;
 use kinesight_spatial::Pose;
 use kinesight_stage::message::Mounting;
-use kinesight_stage::stage::Arm;
+use kinesight_stage::stage::{Arm, FrameSource};
 use kinesight_vision::perception::TargetPerception;
 
 use super::build::{load_model, scene_source, servo_stages, target_outline};
@@ -18,9 +19,9 @@ use super::{ScenarioError, ScenarioSpec};
 use crate::free_camera::FreeCamera;
 use crate::lock_step::{ClosedLoop, Stages};
 
-/// The loop of a replay: the recorded frames, the scenario's perception and law, the recorded
-/// joints or no arm.
-pub type ReplayLoop = ClosedLoop<DatasetSource, TargetPerception, ServoLaw, Box<dyn Arm>>;
+/// The loop of a replay: recorded (or live) frames, the scenario's perception and law, the
+/// recorded joints or no arm.
+pub type ReplayLoop<S = DatasetSource> = ClosedLoop<S, TargetPerception, ServoLaw, Box<dyn Arm>>;
 
 /// The loop that replays `dataset` through the scenario `spec` (`origin` names it in errors).
 /// With joints recorded for every frame (as many as the scenario's robot has), the arm is
@@ -33,33 +34,45 @@ pub fn build_replay(
 ) -> Result<ReplayLoop, ScenarioError> {
     spec.validate(origin)?;
     let model = load_model(spec, origin)?;
+    let frame_period = 1.0 / spec.camera.frame_rate;
+    let arm = if dataset.joint_count() > 0 {
+        Some(RecordedArm::new(&dataset, model, frame_period, spec.robot.plant_dt)?)
+    } else {
+        None
+    };
     let camera = *dataset.camera();
-    // the simulated scene, through the dataset's camera, only to render the desired image
+    let name = format!("{} (replay of {})", spec.name, dataset.dir().display());
+    build_on_source(spec, origin, name, DatasetSource::new(dataset), camera, arm)
+}
+
+/// The loop of the scenario's perception, law and supervisor on any frame source (a video
+/// file, a live camera) seen through `camera`, with `arm` (recorded joints) or the camera alone.
+pub fn build_on_source<S: FrameSource>(
+    spec: &ScenarioSpec,
+    origin: &str,
+    name: String,
+    source: S,
+    camera: Camera,
+    arm: Option<RecordedArm>,
+) -> Result<ReplayLoop<S>, ScenarioError> {
+    spec.validate(origin)?;
+    let model = load_model(spec, origin)?;
+    // the simulated scene, through the source's camera, only to render the desired image
     let mut scene = scene_source(spec, origin, camera, &model)?;
     let frame_period = 1.0 / spec.camera.frame_rate;
-    let with_joints = dataset.joint_count() > 0;
-    let (arm, mounting, model): (Box<dyn Arm>, Mounting, _) = if with_joints {
-        let arm = RecordedArm::new(&dataset, model.clone(), frame_period, spec.robot.plant_dt)?;
-        (Box::new(arm), scene.mounting(), Some(model))
-    } else {
-        let camera_only = Mounting::EyeInHand { flange_from_camera: Pose::identity() };
-        let arm = FreeCamera::new(frame_period).map_err(ScenarioError::Setup)?;
-        (Box::new(arm), camera_only, None)
+    let (arm, mounting, model): (Box<dyn Arm>, Mounting, _) = match arm {
+        Some(arm) => (Box::new(arm), scene.mounting(), Some(model)),
+        None => {
+            let camera_only = Mounting::EyeInHand { flange_from_camera: Pose::identity() };
+            let arm = FreeCamera::new(frame_period).map_err(ScenarioError::Setup)?;
+            (Box::new(arm), camera_only, None)
+        }
     };
     let (perception, law, supervisor) =
         servo_stages(spec, origin, camera, &mut scene, mounting, arm.dof())?;
-    let mut stages = Stages::new(
-        format!("{} (replay of {})", spec.name, dataset.dir().display()),
-        DatasetSource::new(dataset),
-        perception,
-        law,
-        arm,
-        supervisor,
-        camera,
-        model,
-        frame_period,
-    )
-    .map_err(ScenarioError::Setup)?;
+    let mut stages =
+        Stages::new(name, source, perception, law, arm, supervisor, camera, model, frame_period)
+            .map_err(ScenarioError::Setup)?;
     stages.target_outline = target_outline(&scene);
     Ok(ClosedLoop::new(stages))
 }
