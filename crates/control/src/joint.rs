@@ -46,6 +46,9 @@ pub enum JointError {
     /// A control period that is negative or not finite.
     #[error("control period dt = {0} must be finite and >= 0")]
     BadPeriod(f64),
+    /// A law of the other modules behind [`JointController`] ([`crate::joint_laws`]) failed.
+    #[error(transparent)]
+    Law(#[from] crate::ControlError),
 }
 
 fn check_vector(what: &'static str, v: &[f64], n: usize) -> Result<(), JointError> {

@@ -9,6 +9,8 @@
 //! * [`sliding`]: sliding-mode control [5.18]-[5.29] with a boundary layer, and twisting.
 //! * [`adaptive`]: Craig-Hsu-Sastry adaptive computed torque with parameter projection.
 //! * [`actuator`]: the actuator layer [5.2]-[5.8].
+//! * [`joint_laws`]: every joint-space law behind [`joint::JointController`] (one call shape,
+//!   one error type): PID, sliding mode and twisting on their model, the adaptive law.
 //! * [`hybrid`]: constrained-space decoupling, parallel hybrid (and velocity/force) and
 //!   external hybrid position/force control.
 //! * [`impedance`]: implicit [5.33] and explicit ([5.35], Cartesian) impedance control.
@@ -23,6 +25,7 @@ pub mod force;
 pub mod hybrid;
 pub mod impedance;
 pub mod joint;
+pub mod joint_laws;
 mod linalg;
 pub mod operational;
 pub mod pid;
@@ -38,6 +41,7 @@ pub use hybrid::{
     WrenchReference, displace,
 };
 pub use impedance::{ExplicitImpedance, ImpedanceForm, ImpedanceParameters, ImplicitImpedance};
+pub use joint_laws::{AdaptiveJoint, OnModel};
 pub use linalg::{sat, sign};
 pub use operational::{CartesianGains, OperationalSpaceController};
 pub use pid::{DecentralizedPid, routh_integral_limit, routh_stable, triple_pole_gains};

@@ -261,4 +261,11 @@ impl Twisting {
     pub fn control(&self) -> &DVector<f64> {
         &self.u
     }
+
+    /// Starts over: the internal controls and the surfaces' history cleared.
+    pub fn reset(&mut self) {
+        self.u.fill(0.0);
+        self.surface.fill(0.0);
+        self.started = false;
+    }
 }

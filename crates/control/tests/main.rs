@@ -9,5 +9,6 @@ mod common;
 mod free_space;
 mod impedance;
 mod joint;
+mod joint_laws;
 mod no_alloc;
 mod operational;
