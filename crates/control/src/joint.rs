@@ -170,7 +170,7 @@ impl JointReference<'_> {
 /// A joint-level controller: from the measured state and a reference, the joint torques.
 ///
 /// `dt` is the time since the previous call (the control period), used by integral terms.
-pub trait JointController {
+pub trait JointController: std::fmt::Debug {
     /// Number of joints.
     fn dof(&self) -> usize;
 

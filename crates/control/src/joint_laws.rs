@@ -16,6 +16,26 @@ use crate::joint::{JointController, JointError, JointReference};
 use crate::pid::DecentralizedPid;
 use crate::sliding::{SlidingMode, Twisting};
 
+impl<T: JointController + ?Sized> JointController for Box<T> {
+    fn dof(&self) -> usize {
+        (**self).dof()
+    }
+
+    fn torque(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        reference: &JointReference<'_>,
+        dt: f64,
+    ) -> Result<&[f64], JointError> {
+        (**self).torque(q, qd, reference, dt)
+    }
+
+    fn reset(&mut self) {
+        (**self).reset();
+    }
+}
+
 impl JointController for DecentralizedPid {
     fn dof(&self) -> usize {
         DecentralizedPid::dof(self)

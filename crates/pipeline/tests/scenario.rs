@@ -254,3 +254,32 @@ fn with_on_fault_wait_the_arm_holds_until_the_tag_returns() {
     let moved = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     assert!(moved < 1e-6, "joints moved {moved} rad while held");
 }
+
+/// The arm under PD + gravity instead of computed torque (`robot.controller`): the same IBVS
+/// brings the tag from 124 px to about a pixel, where the Puma's Coulomb friction and stiction,
+/// which PD + gravity does not compensate (computed torque does, at the reference velocity),
+/// hold the joints: the 0.05 px threshold is not reached, the pose is within a millimetre.
+#[test]
+fn ibvs_under_pd_gravity_stops_at_the_friction_limit() {
+    let text = default_text().replace("[robot]\n", "[robot]\ncontroller = \"pd-gravity\"\n");
+    assert!(text.contains("pd-gravity"));
+    let pd = Scenario::from_toml_str(&text, "pd").unwrap().run().unwrap();
+    let ct = Scenario::from_toml_str(&default_text(), "ct").unwrap().run().unwrap();
+    eprintln!(
+        "PD + gravity: {} frames, velocity tracking max {:.3e}; computed torque: {} frames, {:.3e}",
+        pd.iterations,
+        pd.max_velocity_tracking_error,
+        ct.iterations,
+        ct.max_velocity_tracking_error
+    );
+    assert_eq!(ct.stop, StopReason::Converged);
+    assert_eq!(pd.stop, StopReason::MaxIterations);
+    assert!(pd.frames[0].image_error_px > 100.0 && pd.final_image_error_px < 1.5);
+    assert!(pd.final_translation_error < 1e-3 && pd.final_rotation_error_deg < 0.5);
+    // stuck: the last 50 frames move the image by less than 0.1 px
+    let late: Vec<f64> = pd.frames[350..].iter().map(|f| f.image_error_px).collect();
+    let spread =
+        late.iter().fold(0.0f64, |a, &b| a.max(b)) - late.iter().fold(f64::MAX, |a, &b| a.min(b));
+    assert!(spread < 0.1, "{spread}");
+    assert_ne!(pd.frames[5].q, ct.frames[5].q, "another controller, another trajectory");
+}

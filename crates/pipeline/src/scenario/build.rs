@@ -3,10 +3,13 @@
 //! supervisor.
 
 use kinesight_camera::Camera;
+use kinesight_control::joint::{
+    ComputedTorque, FrictionVelocity, JointController, JointGains, PdGravity,
+};
 use kinesight_robot::Robot as Model;
 use kinesight_robot::ik::{IkOptions, IkSolver};
 use kinesight_servo::stage::{LawConfig, ServoLaw, TargetGeometry};
-use kinesight_sim::plant::PlantConfig;
+use kinesight_sim::plant::{Plant, PlantConfig, PlantError};
 use kinesight_sim::render::{RenderSettings, Renderer, Target};
 use kinesight_sim::robot::SimulatedRobot;
 use kinesight_sim::{PlacedTarget, SceneSource, SimulatedArm};
@@ -17,7 +20,7 @@ use kinesight_stage::stage::Perception as _;
 use kinesight_vision::perception::{PerceptionTarget, TargetPerception};
 
 use super::ScenarioError;
-use super::spec::{FeatureKind, Mount, PatternSpec, ScenarioSpec};
+use super::spec::{ControllerKind, FeatureKind, Mount, PatternSpec, ScenarioSpec};
 use crate::lock_step::{ClosedLoop, Stages};
 use crate::supervisor::{Supervisor, SupervisorConfig};
 
@@ -27,9 +30,11 @@ pub const BACKGROUND: u8 = 160;
 const SHEET_MARGIN: f64 = 0.5;
 
 /// The stages of a simulated scenario.
-pub type SimStages = Stages<SceneSource, TargetPerception, ServoLaw, SimulatedArm>;
+pub type SimStages = Stages<SceneSource, TargetPerception, ServoLaw, SimArm>;
 /// The lock-step loop of a simulated scenario.
-pub type SimLoop = ClosedLoop<SceneSource, TargetPerception, ServoLaw, SimulatedArm>;
+pub type SimLoop = ClosedLoop<SceneSource, TargetPerception, ServoLaw, SimArm>;
+/// The simulated arm of a scenario, under the joint-level controller it names.
+pub type SimArm = SimulatedArm<Box<dyn JointController + Send>>;
 
 /// Checks the scenario ([`ScenarioSpec::validate`]), builds every stage and measures the
 /// desired image; `origin` names the scenario in errors.
@@ -38,8 +43,18 @@ pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, Scenario
     let model = load_model(spec, origin)?;
     let camera = Camera::load(&spec.camera.file)?;
     let config = PlantConfig { dt: spec.robot.plant_dt, ..PlantConfig::default() };
-    let mut robot =
-        SimulatedRobot::with_computed_torque(model.clone(), config, spec.robot.controller_omega)?;
+    let gains = JointGains::critically_damped(model.dof(), spec.robot.controller_omega);
+    let controller: Box<dyn JointController + Send> = match spec.robot.controller {
+        ControllerKind::ComputedTorque => Box::new(
+            ComputedTorque::new(model.clone(), config.options, gains)
+                .map_err(PlantError::from)?
+                .with_friction_velocity(FrictionVelocity::Reference),
+        ),
+        ControllerKind::PdGravity => {
+            Box::new(PdGravity::new(model.clone(), gains).map_err(PlantError::from)?)
+        }
+    };
+    let mut robot = SimulatedRobot::new(Plant::new(model.clone(), config)?, controller, 1)?;
     let mut source = scene_source(spec, origin, camera, &model)?;
     let q0 = initial_joints(spec, origin, &model, &source)?;
     robot.set_state(&q0, &vec![0.0; model.dof()])?;

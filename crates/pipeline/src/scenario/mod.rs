@@ -36,15 +36,15 @@ mod press;
 mod replay;
 mod spec;
 
-pub use build::{BACKGROUND, SimLoop, SimStages, build_loop};
+pub use build::{BACKGROUND, SimArm, SimLoop, SimStages, build_loop};
 pub use press::{
     ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
     PressReport, PressScenario, PressSpec, SensorSpec,
 };
 pub use replay::{ReplayLoop, build_on_source, build_replay};
 pub use spec::{
-    CameraSpec, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec, ScenarioSpec, SeenFrom,
-    ServoSpec, StartSpec, StopSpec, TargetSpec,
+    CameraSpec, ControllerKind, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec,
+    ScenarioSpec, SeenFrom, ServoSpec, StartSpec, StopSpec, TargetSpec,
 };
 
 use std::path::Path;

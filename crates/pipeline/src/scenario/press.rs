@@ -36,7 +36,7 @@
 //! Every control period of the force phases (and every camera frame of the vision phase) gives
 //! a [`PressRecord`]: time, phase, tip position, true and sensed normal force, force error.
 
-use kinesight_control::joint::{ComputedTorque, FrictionVelocity, JointGains};
+use kinesight_control::joint::{ComputedTorque, FrictionVelocity, JointController, JointGains};
 use kinesight_control::{
     CartesianGains, CartesianTarget, ConstraintFrame, ControlError, ForceGains, ParallelHybrid,
     WrenchReference,
@@ -523,6 +523,7 @@ impl PressRun {
         let controller = ComputedTorque::new(model.clone(), options, gains)
             .map_err(PlantError::from)?
             .with_friction_velocity(FrictionVelocity::Reference);
+        let controller: Box<dyn JointController + Send> = Box::new(controller);
         let mut robot =
             SimulatedRobot::new(Plant::new(probe_model.clone(), config)?, controller, decimation)?;
         let q0: Vec<f64> = closed.stages.arm.robot.state().q.iter().copied().collect();

@@ -45,7 +45,12 @@ pub struct RobotSpec {
     /// Plant integration step (s); 1 kHz by default.
     #[serde(default = "default_plant_dt")]
     pub plant_dt: f64,
-    /// Natural frequency of the computed-torque loop (rad/s), critically damped.
+    /// The joint-level controller between the law's joint velocities and the torques:
+    /// `computed-torque` (default, [5.12]) or `pd-gravity` (PD + gravity compensation), both on
+    /// the exact model.
+    #[serde(default)]
+    pub controller: ControllerKind,
+    /// Natural frequency of the joint-level loop (rad/s), critically damped.
     #[serde(default = "default_omega")]
     pub controller_omega: f64,
     /// Joint velocity limits for the servo's commands (rad/s or m/s); none by default.
@@ -58,6 +63,17 @@ fn default_plant_dt() -> f64 {
 }
 fn default_omega() -> f64 {
     40.0
+}
+
+/// The joint-level controller of the simulated arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Computed torque [5.12], its friction estimate at the reference velocity.
+    #[default]
+    ComputedTorque,
+    /// PD with gravity compensation.
+    PdGravity,
 }
 
 /// Where the camera is.
