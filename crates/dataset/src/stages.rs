@@ -177,11 +177,7 @@ impl Arm for RecordedArm {
     }
 
     fn statistics(&self) -> ArmStatistics {
-        ArmStatistics {
-            max_velocity_tracking_error: f64::NAN,
-            rms_velocity_tracking_error: f64::NAN,
-            joint_limit_hits: 0,
-        }
+        ArmStatistics::UNTRACKED
     }
 }
 

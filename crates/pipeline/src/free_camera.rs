@@ -61,10 +61,6 @@ impl Arm for FreeCamera {
     }
 
     fn statistics(&self) -> ArmStatistics {
-        ArmStatistics {
-            max_velocity_tracking_error: f64::NAN,
-            rms_velocity_tracking_error: f64::NAN,
-            joint_limit_hits: 0,
-        }
+        ArmStatistics::UNTRACKED
     }
 }

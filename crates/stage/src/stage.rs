@@ -69,6 +69,15 @@ pub struct ArmStatistics {
     pub joint_limit_hits: u64,
 }
 
+impl ArmStatistics {
+    /// Of an arm that follows no command (a recording, the camera alone): NaN errors, no hit.
+    pub const UNTRACKED: ArmStatistics = ArmStatistics {
+        max_velocity_tracking_error: f64::NAN,
+        rms_velocity_tracking_error: f64::NAN,
+        joint_limit_hits: 0,
+    };
+}
+
 /// An arm: its state out, commands in, one control step at a time.
 pub trait Arm: Send {
     /// Number of joints.
