@@ -80,6 +80,7 @@ fn event_level(kind: EventKind) -> &'static str {
         EventKind::FeaturesLost
         | EventKind::Stale
         | EventKind::SingularLaw
+        | EventKind::JointLimit
         | EventKind::StageFailed => "ERROR",
     }
 }

@@ -83,6 +83,8 @@ pub enum EventKind {
     Interrupted,
     /// A stage failed: the arm was stopped.
     StageFailed,
+    /// A joint reached a position limit: the arm was stopped.
+    JointLimit,
     /// The source has no more frames (the end of a recording).
     EndOfSource,
 }

@@ -29,6 +29,9 @@ pub struct SupervisorConfig {
     pub max_iterations: usize,
     /// Joint velocity limits of the commands, one per joint (none: no saturation).
     pub max_joint_velocity: Option<Vec<f64>>,
+    /// The joints' position limits `[lower, upper]` (infinite where a joint has none): a joint
+    /// at or past one stops the arm (none: no check).
+    pub joint_limits: Option<Vec<[f64; 2]>>,
     /// The desired `camera_from_target`, against which the true pose errors are recorded.
     pub desired_pose: Pose,
     /// What a fault does.
@@ -118,6 +121,11 @@ impl Supervisor {
         {
             return Err(format!("joint velocity limits {v:?} must be > 0"))?;
         }
+        if let Some(limits) = &config.joint_limits
+            && limits.iter().any(|[l, u]| !(l <= u))
+        {
+            return Err(format!("joint limits {limits:?}: each needs lower <= upper"))?;
+        }
         Ok(Self { config, iteration: 0 })
     }
 
@@ -157,7 +165,13 @@ impl Supervisor {
         let mut qd = DVector::zeros(arm.q.len());
         let mut error = Vec::new();
         let mut stop = None;
-        if let Measurement::Lost { reason } = measurement {
+        let at_limit = self.config.joint_limits.as_ref().and_then(|limits| {
+            arm.q.iter().zip(limits).position(|(q, [l, u])| *q <= *l || *q >= *u)
+        });
+        if let Some(joint) = at_limit {
+            // safety first: a joint on its stop is not servoed further
+            stop = Some(StopReason::JointLimit { joint, position: arm.q[joint] });
+        } else if let Measurement::Lost { reason } = measurement {
             // safety: the arm is commanded to stop within this control period
             stop = Some(StopReason::FeaturesLost { reason: *reason });
         } else {

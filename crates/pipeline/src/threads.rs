@@ -380,6 +380,9 @@ pub(crate) fn law_stage<L: Law>(
                 StopReason::SingularLaw { .. } => {
                     (EventKind::SingularLaw, format!("{stop}: the arm was stopped"))
                 }
+                StopReason::JointLimit { .. } => {
+                    (EventKind::JointLimit, format!("{stop}: the arm was stopped"))
+                }
                 StopReason::EndOfSource => (EventKind::EndOfSource, stop.to_string()),
             };
             let e = Event {

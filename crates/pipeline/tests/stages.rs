@@ -72,6 +72,30 @@ fn a_singular_law_stops_the_arm() {
 }
 
 #[test]
+fn a_joint_at_its_limit_stops_the_arm() {
+    // the toy arm moves -2 per frame (qd = -50 for 40 ms): joint 2 reaches -5 at frame 3
+    let mut stages = toy_stages(10, still, 100);
+    let limits = vec![[-100.0, 100.0], [-5.0, 5.0]];
+    stages.supervisor = Supervisor::new(SupervisorConfig {
+        threshold_px: 0.5,
+        max_iterations: 100,
+        max_joint_velocity: None,
+        joint_limits: Some(limits),
+        desired_pose: Pose::identity(),
+        on_fault: kinesight_pipeline::FaultPolicy::Wait,
+    })
+    .unwrap();
+    let report = ClosedLoop::new(stages).run().unwrap();
+    let StopReason::JointLimit { joint, position } = report.stop else {
+        panic!("{:?}", report.stop)
+    };
+    assert_eq!(joint, 1);
+    assert!(position <= -5.0 && position > -7.0, "{position}");
+    assert_eq!(report.iterations, 4);
+    assert_eq!(report.frames[3].qd_command, vec![0.0, 0.0], "stopped, also with on_fault = wait");
+}
+
+#[test]
 fn convergence_and_the_iteration_limit() {
     fn at_10(_: usize) -> u8 {
         10
@@ -108,6 +132,7 @@ fn stages_and_supervisor_refuse_what_cannot_run() {
         threshold_px: 0.5,
         max_iterations: 10,
         max_joint_velocity: None,
+        joint_limits: None,
         desired_pose: Pose::identity(),
         on_fault: Default::default(),
     };
@@ -116,6 +141,11 @@ fn stages_and_supervisor_refuse_what_cannot_run() {
         SupervisorConfig { threshold_px: f64::NAN, ..config.clone() },
         SupervisorConfig { max_iterations: 0, ..config.clone() },
         SupervisorConfig { max_joint_velocity: Some(vec![1.0, -1.0]), ..config.clone() },
+        SupervisorConfig { joint_limits: Some(vec![[1.0, -1.0], [0.0, 1.0]]), ..config.clone() },
+        SupervisorConfig {
+            joint_limits: Some(vec![[f64::NAN, 1.0], [0.0, 1.0]]),
+            ..config.clone()
+        },
     ] {
         assert!(Supervisor::new(bad.clone()).is_err(), "{bad:?}");
     }

@@ -175,6 +175,13 @@ pub enum StopReason {
         /// The rank it needs.
         needed: usize,
     },
+    /// A joint reached one of its position limits; the arm was stopped.
+    JointLimit {
+        /// The joint (0-based).
+        joint: usize,
+        /// Its position (rad or m).
+        position: f64,
+    },
     /// The source has no more frames (the end of a recording).
     EndOfSource,
 }
@@ -187,6 +194,9 @@ impl std::fmt::Display for StopReason {
             StopReason::FeaturesLost { reason } => write!(f, "features lost: {reason}"),
             StopReason::SingularLaw { rank, needed } => {
                 write!(f, "singular law: rank {rank} of {needed}")
+            }
+            StopReason::JointLimit { joint, position } => {
+                write!(f, "joint {} at its limit (q = {position})", joint + 1)
             }
             StopReason::EndOfSource => write!(f, "end of the source"),
         }

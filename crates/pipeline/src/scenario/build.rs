@@ -59,8 +59,15 @@ pub fn build_loop(spec: &ScenarioSpec, origin: &str) -> Result<SimLoop, Scenario
     let q0 = initial_joints(spec, origin, &model, &source)?;
     robot.set_state(&q0, &vec![0.0; model.dof()])?;
     let mounting = source.mounting();
-    let (perception, law, supervisor) =
-        servo_stages(spec, origin, camera, &mut source, mounting, model.dof())?;
+    let (perception, law, supervisor) = servo_stages(
+        spec,
+        origin,
+        camera,
+        &mut source,
+        mounting,
+        model.dof(),
+        Some(joint_limits(&model)),
+    )?;
     let arm = SimulatedArm::new(robot, model.clone())?;
     let mut stages = Stages::new(
         spec.name.clone(),
@@ -92,6 +99,12 @@ pub(super) fn load_model(spec: &ScenarioSpec, origin: &str) -> Result<Model, Sce
     Ok(model)
 }
 
+/// The model's joint position limits, infinite where a joint has none.
+pub(super) fn joint_limits(model: &Model) -> Vec<[f64; 2]> {
+    let inf = f64::INFINITY;
+    model.joints().iter().map(|j| j.limits.map_or([-inf, inf], |l| [l.lower, l.upper])).collect()
+}
+
 /// Target 0's outline in its own frame (the 3-D view).
 pub(super) fn target_outline(source: &SceneSource) -> Vec<nalgebra::Point3<f64>> {
     source.target(0).map(|t| t.object_points().to_vec()).unwrap_or_default()
@@ -107,6 +120,7 @@ pub(super) fn servo_stages(
     source: &mut SceneSource,
     mounting: Mounting,
     dof: usize,
+    joint_limits: Option<Vec<[f64; 2]>>,
 ) -> Result<(TargetPerception, ServoLaw, Supervisor), ScenarioError> {
     let mut perception = TargetPerception::new(camera, perception_target(spec)?)?;
     let desired_pose = spec.servo.desired.pose();
@@ -132,6 +146,7 @@ pub(super) fn servo_stages(
         threshold_px: spec.stop.feature_error_px,
         max_iterations: spec.stop.max_iterations,
         max_joint_velocity: spec.robot.max_joint_velocity.clone(),
+        joint_limits,
         desired_pose,
         on_fault: spec.stop.on_fault,
     })

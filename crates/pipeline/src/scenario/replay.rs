@@ -14,7 +14,7 @@ use kinesight_stage::message::Mounting;
 use kinesight_stage::stage::{Arm, FrameSource};
 use kinesight_vision::perception::TargetPerception;
 
-use super::build::{load_model, scene_source, servo_stages, target_outline};
+use super::build::{joint_limits, load_model, scene_source, servo_stages, target_outline};
 use super::{ScenarioError, ScenarioSpec};
 use crate::free_camera::FreeCamera;
 use crate::lock_step::{ClosedLoop, Stages};
@@ -68,8 +68,9 @@ pub fn build_on_source<S: FrameSource>(
             (Box::new(arm), camera_only, None)
         }
     };
+    let limits = model.as_ref().map(joint_limits);
     let (perception, law, supervisor) =
-        servo_stages(spec, origin, camera, &mut scene, mounting, arm.dof())?;
+        servo_stages(spec, origin, camera, &mut scene, mounting, arm.dof(), limits)?;
     let mut stages =
         Stages::new(name, source, perception, law, arm, supervisor, camera, model, frame_period)
             .map_err(ScenarioError::Setup)?;

@@ -183,6 +183,7 @@ pub fn toy_stages(
         threshold_px: 0.5,
         max_iterations,
         max_joint_velocity: None,
+        joint_limits: None,
         desired_pose: Pose::identity(),
         on_fault: Default::default(),
     })
