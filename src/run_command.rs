@@ -14,7 +14,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use kinesight_pipeline::scenario::{self as sim_scenario};
+use kinesight_pipeline::scenario::{self as sim_scenario, CommandComparison};
 use kinesight_pipeline::viz::{RecordingOptions, Viewer};
 use kinesight_pipeline::{Mode, PipelineConfig, RecordSink, RerunSink, Sink, Summary};
 use kinesight_stage::StopReason;
@@ -146,15 +146,15 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(options) = &rerun {
         sinks.push(Box::new(RerunSink::new(options.clone())));
     }
-    let summary = match &args.source {
+    let (summary, commands) = match &args.source {
         None => {
             let stages =
                 scenario.build().with_context(|| format!("setting up {}", args.scenario))?;
-            kinesight_pipeline::run(stages.into_stages(), &config, sinks)
+            (kinesight_pipeline::run(stages.into_stages(), &config, sinks), None)
         }
         Some(source) => run_on_source(source, &scenario, &config, sinks)?,
-    }
-    .with_context(|| format!("running {}", scenario.origin))?;
+    };
+    let summary = summary.with_context(|| format!("running {}", scenario.origin))?;
     if args.json {
         let mut v = serde_json::to_value(&summary)?;
         if !args.frames
@@ -162,9 +162,18 @@ pub fn run(args: RunArgs) -> Result<()> {
         {
             report.remove("frames");
         }
+        if let (Some(c), Some(object)) = (&commands, v.as_object_mut()) {
+            object.insert("recorded_commands".into(), serde_json::to_value(c)?);
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_summary(&summary, args.record.as_ref(), rerun.as_ref());
+        if let Some(c) = &commands {
+            println!(
+                "  recorded commands: {} frames compared, largest difference {:.3e}",
+                c.frames, c.max_difference
+            );
+        }
     }
     match &summary.report.stop {
         StopReason::Converged => Ok(()),
@@ -183,13 +192,16 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
 }
 
+/// A run on another source, and how its commands compare with those a recording holds.
+type SourceRun = (Result<Summary, kinesight_pipeline::PipelineError>, Option<CommandComparison>);
+
 /// The scenario's perception and law on frames from `source` (`DIR`, `video:FILE`, `camera:N`).
 fn run_on_source(
     source: &str,
     scenario: &sim_scenario::Scenario,
     config: &PipelineConfig,
     sinks: Vec<Box<dyn Sink>>,
-) -> Result<Result<Summary, kinesight_pipeline::PipelineError>> {
+) -> Result<SourceRun> {
     let (spec, origin) = (&scenario.spec, scenario.origin.as_str());
     let context = || format!("setting up {origin} on {source}");
     let reader = if let Some(file) = source.strip_prefix("video:") {
@@ -200,8 +212,14 @@ fn run_on_source(
         kinesight_vision::VideoReader::open_device(index)?
     } else {
         let dataset = kinesight_dataset::Dataset::open(source)?;
+        let recorded = dataset.clone();
         let stages = sim_scenario::build_replay(spec, origin, dataset).with_context(context)?;
-        return Ok(kinesight_pipeline::run(stages.into_stages(), config, sinks));
+        let summary = kinesight_pipeline::run(stages.into_stages(), config, sinks);
+        let commands = summary
+            .as_ref()
+            .ok()
+            .and_then(|s| sim_scenario::compare_commands(&s.report, &recorded));
+        return Ok((summary, commands));
     };
     let camera = kinesight_camera::Camera::load(&spec.camera.file)?;
     let frames = kinesight_dataset::VideoFrameSource::new(
@@ -212,7 +230,7 @@ fn run_on_source(
     let name = format!("{} (on {source})", spec.name);
     let stages = sim_scenario::build_on_source(spec, origin, name, frames, camera, None)
         .with_context(context)?;
-    Ok(kinesight_pipeline::run(stages.into_stages(), config, sinks))
+    Ok((kinesight_pipeline::run(stages.into_stages(), config, sinks), None))
 }
 
 /// Where the run's rerun recording goes without `--rrd`.

@@ -543,4 +543,7 @@ fn run_replays_the_shipped_recording() {
         assert_eq!(f["qd_command"].as_array().unwrap().len(), 6);
     }
     assert!(report["final_image_error_px"].as_f64().unwrap() < 0.05);
+    // the recorder kept the commands that were sent: the replay computes the same ones
+    assert_eq!(v["recorded_commands"]["frames"], 154);
+    assert_eq!(v["recorded_commands"]["max_difference"], 0.0);
 }

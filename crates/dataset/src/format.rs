@@ -6,12 +6,13 @@
 //! DIR/frames/000000.png  the frames (PNG or JPEG, gray or colour)
 //! ```
 //!
-//! `frames.csv` starts with the comment `# kinesight dataset format 1`, then the header
-//! `index,timestamp,file,cMo_tx,cMo_ty,cMo_tz,cMo_tux,cMo_tuy,cMo_tuz[,q1,...,qn]`, then one row
-//! per frame. Lines starting with `#` are comments. Numbers are written in Rust's shortest
+//! `frames.csv` starts with the comment `# kinesight dataset format 1` (or `2`), then the header
+//! `index,timestamp,file,cMo_tx,cMo_ty,cMo_tz,cMo_tux,cMo_tuy,cMo_tuz[,q1,...,qn]` (version 2:
+//! then `[,qd_cmd1,...,qd_cmdn]`, the joint velocities commanded at the frame), then one row per
+//! frame. Lines starting with `#` are comments. Numbers are written in Rust's shortest
 //! round-trip form, so reading gives back exactly the `f64` that was written. Empty cells are
-//! unknown values: a timestamp, the ground-truth pose (all six or none) or the joints (all or
-//! none).
+//! unknown values: a timestamp, the ground-truth pose (all six or none), the joints or the
+//! command (all or none).
 
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
@@ -24,8 +25,9 @@ pub const CAMERA_FILE: &str = "camera.yaml";
 pub const FRAMES_CSV: &str = "frames.csv";
 /// The sub-folder the recorder writes frames to.
 pub const FRAMES_DIR: &str = "frames";
-/// The format version this crate writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version, which this crate writes when commands are recorded (version 1
+/// otherwise, byte for byte what earlier readers read) and reads with version 1.
+pub const FORMAT_VERSION: u32 = 2;
 /// The first line of `frames.csv` (without the version number).
 pub(crate) const VERSION_COMMENT: &str = "# kinesight dataset format";
 /// The fixed columns of `frames.csv`, before the joints `q1..qn`.
@@ -47,6 +49,8 @@ pub struct FrameMeta {
     pub camera_from_target: Option<Vector6<f64>>,
     /// The robot's joint positions when the frame was taken, if known (radians or metres).
     pub joints: Option<Vec<f64>>,
+    /// The joint velocities commanded at the frame, if recorded (format 2).
+    pub command: Option<Vec<f64>>,
     /// Where the frame is described: the 1-based line of `frames.csv` (0 for importers).
     pub line: usize,
 }
@@ -58,11 +62,15 @@ impl FrameMeta {
     }
 }
 
-/// The header line of `frames.csv` for `joints` joint columns, without the newline.
-pub(crate) fn header(joints: usize) -> String {
+/// The header line of `frames.csv` for `joints` joint columns (and as many command columns
+/// with `commands`), without the newline.
+pub(crate) fn header(joints: usize, commands: bool) -> String {
     let mut h = FIXED_COLUMNS.join(",");
     for j in 1..=joints {
         let _ = write!(h, ",q{j}");
+    }
+    for j in (1..=joints).filter(|_| commands) {
+        let _ = write!(h, ",qd_cmd{j}");
     }
     h
 }
@@ -74,32 +82,36 @@ pub(crate) fn push_f64(out: &mut String, x: f64) {
     let _ = write!(out, "{x:?}");
 }
 
-/// Appends a `frames.csv` row (with its newline) to `out`.
+/// Appends a `frames.csv` row (with its newline) to `out`: `row`'s values, `joint_count` joint
+/// columns and, with `commands`, as many command columns.
 pub(crate) fn push_row(
     out: &mut String,
     index: u64,
-    timestamp: Option<f64>,
     file: &str,
-    pose: Option<&Vector6<f64>>,
-    joints: Option<&[f64]>,
+    row: &crate::FrameRow<'_>,
     joint_count: usize,
+    commands: bool,
 ) {
     let _ = write!(out, "{index},");
-    if let Some(t) = timestamp {
+    if let Some(t) = row.timestamp {
         push_f64(out, t);
     }
     out.push(',');
     out.push_str(file);
     for k in 0..6 {
         out.push(',');
-        if let Some(p) = pose {
+        if let Some(p) = &row.camera_from_target {
             push_f64(out, p[k]);
         }
     }
-    for k in 0..joint_count {
-        out.push(',');
-        if let Some(q) = joints {
-            push_f64(out, q[k]);
+    let groups: &[Option<&[f64]>] =
+        if commands { &[row.joints, row.command] } else { &[row.joints] };
+    for group in groups {
+        for k in 0..joint_count {
+            out.push(',');
+            if let Some(v) = group {
+                push_f64(out, v[k]);
+            }
         }
     }
     out.push('\n');
@@ -130,7 +142,8 @@ pub(crate) fn check_file_name(name: &str) -> Result<(), String> {
 /// Parses `frames.csv`: the joint count (from the header) and the frames. `Err((line, message))`
 /// names the 1-based line.
 pub(crate) fn parse_frames(text: &str) -> Result<(usize, Vec<FrameMeta>), (usize, String)> {
-    let mut joints = None;
+    let mut joints: Option<(usize, bool)> = None;
+    let mut version = 1;
     let mut frames: Vec<FrameMeta> = Vec::new();
     let mut last_time: Option<(f64, usize)> = None;
     for (n, raw) in text.split('\n').enumerate() {
@@ -140,15 +153,21 @@ pub(crate) fn parse_frames(text: &str) -> Result<(usize, Vec<FrameMeta>), (usize
             continue;
         }
         if let Some(comment) = line.strip_prefix('#') {
-            check_version_comment(comment).map_err(|m| (line_no, m))?;
+            if let Some(v) = check_version_comment(comment).map_err(|m| (line_no, m))? {
+                version = v;
+            }
             continue;
         }
         let cells: Vec<&str> = line.split(',').collect();
-        let Some(joint_count) = joints else {
-            joints = Some(parse_header(&cells).map_err(|m| (line_no, m))?);
+        let Some((joint_count, commands)) = joints else {
+            let (n, commands) = parse_header(&cells).map_err(|m| (line_no, m))?;
+            if commands && version < 2 {
+                return Err((line_no, "command columns `qd_cmd..` need format version 2".into()));
+            }
+            joints = Some((n, commands));
             continue;
         };
-        let frame = parse_row(&cells, joint_count, line_no).map_err(|m| (line_no, m))?;
+        let frame = parse_row(&cells, joint_count, commands, line_no).map_err(|m| (line_no, m))?;
         if let Some(prev) = frames.last()
             && frame.index <= prev.index
         {
@@ -174,25 +193,27 @@ pub(crate) fn parse_frames(text: &str) -> Result<(usize, Vec<FrameMeta>), (usize
         frames.push(frame);
     }
     match joints {
-        Some(j) => Ok((j, frames)),
+        Some((j, _)) => Ok((j, frames)),
         None => Err((1, format!("no header line (`{}...`)", FIXED_COLUMNS.join(",")))),
     }
 }
 
-fn check_version_comment(comment: &str) -> Result<(), String> {
+/// The version a comment gives, if it is the version comment.
+fn check_version_comment(comment: &str) -> Result<Option<u32>, String> {
     let Some(rest) = comment.trim().strip_prefix(&VERSION_COMMENT[2..]) else {
-        return Ok(());
+        return Ok(None);
     };
     match rest.trim().parse::<u32>() {
-        Ok(FORMAT_VERSION) => Ok(()),
-        Ok(v) => {
-            Err(format!("format version {v}: this reader knows version {FORMAT_VERSION} only"))
-        }
+        Ok(v @ 1..=FORMAT_VERSION) => Ok(Some(v)),
+        Ok(v) => Err(format!(
+            "format version {v}: this reader knows versions 1 to {FORMAT_VERSION} only"
+        )),
         Err(_) => Err(format!("unreadable format version {:?}", rest.trim())),
     }
 }
 
-fn parse_header(cells: &[&str]) -> Result<usize, String> {
+/// The joint count and whether the command columns follow the joints.
+fn parse_header(cells: &[&str]) -> Result<(usize, bool), String> {
     for (k, expected) in FIXED_COLUMNS.iter().enumerate() {
         match cells.get(k).map(|c| c.trim()) {
             Some(c) if c == *expected => {}
@@ -202,7 +223,9 @@ fn parse_header(cells: &[&str]) -> Result<usize, String> {
             None => return Err(format!("header: column `{expected}` is missing")),
         }
     }
-    for (j, cell) in cells[FIXED_COLUMNS.len()..].iter().enumerate() {
+    let rest = &cells[FIXED_COLUMNS.len()..];
+    let joints = rest.iter().take_while(|c| !c.trim().starts_with("qd_cmd")).count();
+    for (j, cell) in rest[..joints].iter().enumerate() {
         let expected = format!("q{}", j + 1);
         if cell.trim() != expected {
             return Err(format!(
@@ -212,7 +235,24 @@ fn parse_header(cells: &[&str]) -> Result<usize, String> {
             ));
         }
     }
-    Ok(cells.len() - FIXED_COLUMNS.len())
+    let commands = &rest[joints..];
+    if !commands.is_empty() && commands.len() != joints {
+        return Err(format!(
+            "header: {} command columns for {joints} joints (give one per joint or none)",
+            commands.len()
+        ));
+    }
+    for (j, cell) in commands.iter().enumerate() {
+        let expected = format!("qd_cmd{}", j + 1);
+        if cell.trim() != expected {
+            return Err(format!(
+                "header column {}: expected command column `{expected}`, found `{}`",
+                FIXED_COLUMNS.len() + joints + j + 1,
+                cell.trim()
+            ));
+        }
+    }
+    Ok((joints, !commands.is_empty()))
 }
 
 fn parse_number(cell: &str, column: &str) -> Result<Option<f64>, String> {
@@ -249,8 +289,13 @@ fn parse_group(
     Ok(Some(values.into_iter().flatten().collect()))
 }
 
-fn parse_row(cells: &[&str], joints: usize, line: usize) -> Result<FrameMeta, String> {
-    let expected = FIXED_COLUMNS.len() + joints;
+fn parse_row(
+    cells: &[&str],
+    joints: usize,
+    commands: bool,
+    line: usize,
+) -> Result<FrameMeta, String> {
+    let expected = FIXED_COLUMNS.len() + if commands { 2 * joints } else { joints };
     if cells.len() != expected {
         return Err(format!("{} columns, the header has {expected}", cells.len()));
     }
@@ -263,13 +308,18 @@ fn parse_row(cells: &[&str], joints: usize, line: usize) -> Result<FrameMeta, St
     check_file_name(file).map_err(|m| format!("column `file`: {m}"))?;
     let pose = parse_group(&cells[3..9], &|k| FIXED_COLUMNS[3 + k].to_string())?
         .map(|v| Vector6::from_column_slice(&v));
-    let joints = parse_group(&cells[9..], &|k| format!("q{}", k + 1))?;
+    let command = match commands {
+        true => parse_group(&cells[9 + joints..], &|k| format!("qd_cmd{}", k + 1))?,
+        false => None,
+    };
+    let joints = parse_group(&cells[9..9 + joints], &|k| format!("q{}", k + 1))?;
     Ok(FrameMeta {
         index,
         timestamp,
         file: PathBuf::from(file),
         camera_from_target: pose,
         joints,
+        command,
         line,
     })
 }

@@ -280,6 +280,7 @@ impl VispRbtSequence {
                 file: PathBuf::from(name),
                 camera_from_target,
                 joints: None,
+                command: None,
                 line: 0,
             });
         }
@@ -304,6 +305,7 @@ pub fn convert(src: impl AsRef<Path>, dst: impl AsRef<Path>) -> Result<Dataset, 
             timestamp: None,
             camera_from_target: frame.camera_from_target,
             joints: None,
+            command: None,
         };
         writer.copy_frame(seq.dir.join(&frame.file), &record)?;
     }

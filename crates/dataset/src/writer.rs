@@ -29,6 +29,9 @@ use crate::format::{
 pub struct WriterOptions {
     /// Number of joint columns `q1..qn` in `frames.csv` (0: no joints recorded). Default 0.
     pub joints: usize,
+    /// Also the joint velocities commanded at each frame (`qd_cmd1..qd_cmdn`, format 2).
+    /// Default false (format 1).
+    pub commands: bool,
     /// `fsync` the frame and `frames.csv` after every frame (survives power loss, costs a few
     /// milliseconds per frame). Default false: rows are flushed to the OS only.
     pub sync_each_frame: bool,
@@ -46,6 +49,9 @@ pub struct FrameRow<'a> {
     pub camera_from_target: Option<Vector6<f64>>,
     /// The robot's joint positions (as many as [`WriterOptions::joints`]).
     pub joints: Option<&'a [f64]>,
+    /// The joint velocities commanded at the frame (as many as the joints; with
+    /// [`WriterOptions::commands`]).
+    pub command: Option<&'a [f64]>,
 }
 
 impl<'a> FrameRow<'a> {
@@ -68,6 +74,11 @@ impl<'a> FrameRow<'a> {
     /// With the robot's joint positions.
     pub fn with_joints(self, joints: &'a [f64]) -> Self {
         Self { joints: Some(joints), ..self }
+    }
+
+    /// With the joint velocities commanded at the frame.
+    pub fn with_command(self, command: &'a [f64]) -> Self {
+        Self { command: Some(command), ..self }
     }
 
     /// With an explicit frame index.
@@ -124,7 +135,10 @@ impl DatasetWriter {
             let _ = std::fs::remove_file(&csv_path);
             return Err(e.into());
         }
-        let head = format!("{VERSION_COMMENT} {FORMAT_VERSION}\n{}\n", header(options.joints));
+        // format 1 unless commands are recorded: what earlier readers read, byte for byte
+        let version = if options.commands { FORMAT_VERSION } else { 1 };
+        let head =
+            format!("{VERSION_COMMENT} {version}\n{}\n", header(options.joints, options.commands));
         csv.write_all(head.as_bytes()).map_err(|e| DatasetError::io(&csv_path, e))?;
         if options.sync_each_frame {
             csv.sync_data().map_err(|e| DatasetError::io(&csv_path, e))?;
@@ -281,6 +295,26 @@ impl DatasetWriter {
                 return Err(DatasetError::invalid("joints", format!("q{} is {}", k + 1, q[k])));
             }
         }
+        if let Some(u) = record.command {
+            if !self.options.commands {
+                return Err(DatasetError::invalid(
+                    "command",
+                    "the dataset was created without command columns (WriterOptions::commands)",
+                ));
+            }
+            if u.len() != self.options.joints {
+                return Err(DatasetError::invalid(
+                    "command",
+                    format!("{} values for {} joint columns", u.len(), self.options.joints),
+                ));
+            }
+            if let Some(k) = u.iter().position(|x| !x.is_finite()) {
+                return Err(DatasetError::invalid(
+                    "command",
+                    format!("qd_cmd{} is {}", k + 1, u[k]),
+                ));
+            }
+        }
         Ok(index)
     }
 
@@ -305,15 +339,7 @@ impl DatasetWriter {
         name: &str,
     ) -> Result<(), DatasetError> {
         self.row.clear();
-        push_row(
-            &mut self.row,
-            index,
-            record.timestamp,
-            name,
-            record.camera_from_target.as_ref(),
-            record.joints,
-            self.options.joints,
-        );
+        push_row(&mut self.row, index, name, record, self.options.joints, self.options.commands);
         self.csv.write_all(self.row.as_bytes()).map_err(|e| DatasetError::io(&self.csv_path, e))?;
         if self.options.sync_each_frame {
             self.csv.sync_data().map_err(|e| DatasetError::io(&self.csv_path, e))?;

@@ -138,7 +138,8 @@ fn bad_csv_rows_name_the_line_and_column() {
         (4, "1,1.0,,,,,,,,0.1,-0.2".into(), vec!["`file`", "empty"]),
         (2, "index,time,file".into(), vec!["header", "`timestamp`"]),
         (2, lines[1].replace("q2", "q3"), vec!["header", "`q2`"]),
-        (1, "# kinesight dataset format 2".into(), vec!["version 2"]),
+        (1, "# kinesight dataset format 3".into(), vec!["version 3"]),
+        (2, format!("{},qd_cmd1,qd_cmd2", lines[1]), vec!["command columns", "version 2"]),
     ];
     for (line, text, words) in cases {
         let mut edited: Vec<String> = lines.iter().map(|l| l.to_string()).collect();

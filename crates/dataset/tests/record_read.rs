@@ -222,3 +222,47 @@ fn readme_example_parses() {
     assert!(ds.frames()[0].camera_from_target.is_some());
     assert!(ds.frames()[1].camera_from_target.is_none());
 }
+
+/// Format 2: the commanded joint velocities next to the joints, read back bit for bit, empty
+/// where a frame has none; a command without the columns, or of the wrong length, is refused.
+#[test]
+fn commands_round_trip_in_format_2() {
+    let tmp = common::scratch();
+    let dir = tmp.path().join("commanded");
+    let camera = common::small_camera(W as u32, H as u32);
+    let options = WriterOptions { joints: 2, commands: true, ..Default::default() };
+    let mut writer = DatasetWriter::create(&dir, &camera, options).unwrap();
+    let commands = [[0.1, -1.0 / 3.0], [1e-300, -0.0]];
+    for (k, u) in commands.iter().enumerate() {
+        let q = [k as f64, 0.5];
+        let row = FrameRow::at(k as f64).with_joints(&q).with_command(u);
+        writer.write_frame(&common::noise_image(W, H, k as u64 + 1), &row).unwrap();
+    }
+    let q = [2.0, 0.5];
+    writer.write_frame(&common::noise_image(W, H, 9), &FrameRow::at(2.0).with_joints(&q)).unwrap();
+    assert!(
+        writer
+            .write_frame(&common::noise_image(W, H, 9), &FrameRow::at(3.0).with_command(&[1.0]))
+            .is_err()
+    );
+    writer.finish().unwrap();
+    let text = std::fs::read_to_string(dir.join(format::FRAMES_CSV)).unwrap();
+    assert!(text.starts_with("# kinesight dataset format 2\n"), "{text}");
+    assert!(text.lines().nth(1).unwrap().ends_with(",q1,q2,qd_cmd1,qd_cmd2"));
+    let ds = Dataset::open(&dir).unwrap();
+    for (k, u) in commands.iter().enumerate() {
+        let got = ds.frames()[k].command.as_ref().unwrap();
+        assert_eq!(got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), u.map(f64::to_bits));
+    }
+    assert_eq!(ds.frames()[2].command, None);
+
+    // without the columns a command is refused, naming the field
+    let plain = tmp.path().join("plain");
+    let mut writer =
+        DatasetWriter::create(&plain, &camera, WriterOptions { joints: 2, ..Default::default() })
+            .unwrap();
+    let e = writer
+        .write_frame(&common::noise_image(W, H, 1), &FrameRow::at(0.0).with_command(&[0.0, 0.0]))
+        .unwrap_err();
+    assert!(e.to_string().contains("command"), "{e}");
+}

@@ -1,5 +1,5 @@
 //! `--record DIR`: a sink writing the run as a dataset (kinesight-dataset's format), with the
-//! true `camera_from_target` and the joints of every frame.
+//! true `camera_from_target`, the joints and the commanded joint velocities of every frame.
 
 use std::path::PathBuf;
 
@@ -24,7 +24,7 @@ impl RecordSink {
 impl Sink for RecordSink {
     fn start(&mut self, info: &RunInfo) -> Result<(), SinkError> {
         let joints = info.model.as_ref().map_or(0, |m| m.dof());
-        let options = WriterOptions { joints, ..WriterOptions::default() };
+        let options = WriterOptions { joints, commands: joints > 0, ..WriterOptions::default() };
         self.writer = Some(DatasetWriter::create(&self.dir, &info.camera, options)?);
         Ok(())
     }
@@ -33,6 +33,9 @@ impl Sink for RecordSink {
         let writer = self.writer.as_mut().ok_or("the recorder was not started")?;
         let q: Vec<f64> = log.arm.q.iter().copied().collect();
         let mut record = FrameRow::at(log.arm.time).with_joints(&q);
+        if q.len() == log.record.qd_command.len() && !q.is_empty() {
+            record = record.with_command(&log.record.qd_command);
+        }
         if let Some(truth) = &log.frame.truth {
             record = record.with_pose(&truth.camera_from_target);
         }

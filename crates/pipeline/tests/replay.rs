@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use kinesight_dataset::{Dataset, DatasetWriter, FrameRow, WriterOptions};
-use kinesight_pipeline::scenario::{Scenario, build_replay};
+use kinesight_pipeline::scenario::{Scenario, build_replay, compare_commands};
 use kinesight_pipeline::{FrameLog, PipelineConfig, RecordSink, Sink, SinkError, run};
 use kinesight_stage::StopReason;
 
@@ -47,7 +47,11 @@ fn a_recorded_run_replays_to_its_own_commands() {
 
     let dataset = Dataset::open(&rec).unwrap();
     assert_eq!(dataset.len(), 40);
+    let recorded = dataset.clone();
     let replay = build_replay(&s.spec, &s.origin, dataset).unwrap().run().unwrap();
+    // the recorder wrote the commands that were sent: the replay computes them again exactly
+    let c = compare_commands(&replay, &recorded).expect("commands recorded");
+    assert_eq!((c.frames, c.max_difference), (40, 0.0));
     assert_eq!(replay.stop, original.stop);
     assert_eq!(replay.iterations, original.iterations);
     for (a, b) in original.frames.iter().zip(&replay.frames) {

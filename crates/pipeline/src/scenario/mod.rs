@@ -41,7 +41,7 @@ pub use press::{
     ForceSpec, PRESS_PLATE, PlateSpec, PressError, PressOutcome, PressPhase, PressRecord,
     PressReport, PressScenario, PressSpec, SensorSpec,
 };
-pub use replay::{ReplayLoop, build_on_source, build_replay};
+pub use replay::{CommandComparison, ReplayLoop, build_on_source, build_replay, compare_commands};
 pub use spec::{
     CameraSpec, ControllerKind, FaultPolicy, FeatureKind, Mount, PatternSpec, RobotSpec,
     ScenarioSpec, SeenFrom, ServoSpec, StartSpec, StopSpec, TargetSpec,

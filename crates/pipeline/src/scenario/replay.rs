@@ -13,11 +13,12 @@ use kinesight_spatial::Pose;
 use kinesight_stage::message::Mounting;
 use kinesight_stage::stage::{Arm, FrameSource};
 use kinesight_vision::perception::TargetPerception;
+use serde::Serialize;
 
 use super::build::{joint_limits, load_model, scene_source, servo_stages, target_outline};
 use super::{ScenarioError, ScenarioSpec};
 use crate::free_camera::FreeCamera;
-use crate::lock_step::{ClosedLoop, Stages};
+use crate::lock_step::{ClosedLoop, ScenarioReport, Stages};
 
 /// The loop of a replay: recorded (or live) frames, the scenario's perception and law, the
 /// recorded joints or no arm.
@@ -76,4 +77,33 @@ pub fn build_on_source<S: FrameSource>(
             .map_err(ScenarioError::Setup)?;
     stages.target_outline = target_outline(&scene);
     Ok(ClosedLoop::new(stages))
+}
+
+/// How a replay's commands compare with those its recording holds (format 2 datasets).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CommandComparison {
+    /// Frames whose recorded command was compared.
+    pub frames: usize,
+    /// The largest difference of a joint velocity, replayed minus recorded (rad/s or m/s).
+    pub max_difference: f64,
+}
+
+/// The replay's commands (`report`, frame by frame in the dataset's order) against the ones the
+/// dataset recorded; `None` when it recorded none. A frame whose command has another length
+/// (the camera alone against recorded joints) counts as an infinite difference.
+pub fn compare_commands(report: &ScenarioReport, dataset: &Dataset) -> Option<CommandComparison> {
+    let mut frames = 0;
+    let mut max_difference = 0.0f64;
+    for (record, meta) in report.frames.iter().zip(dataset.frames()) {
+        let Some(recorded) = &meta.command else { continue };
+        frames += 1;
+        if recorded.len() != record.qd_command.len() {
+            max_difference = f64::INFINITY;
+            continue;
+        }
+        for (a, b) in record.qd_command.iter().zip(recorded) {
+            max_difference = max_difference.max((a - b).abs());
+        }
+    }
+    (frames > 0).then_some(CommandComparison { frames, max_difference })
 }
