@@ -36,11 +36,11 @@ pub struct RunArgs {
     pub record: Option<PathBuf>,
     /// Frames from elsewhere than the simulated camera: a recorded dataset `DIR`
     /// (datasets/README.md; its joints as the arm when it has them), a video file
-    /// `video:FILE` or a live camera `camera:N` (OpenCV; seen through the scenario's camera
-    /// model, the camera alone as the arm). The scenario gives the target, the features, the
+    /// `video:FILE`, a live camera `camera:N` or a GStreamer pipeline `gst:PIPELINE` ending in
+    /// appsink (OpenCV; seen through the scenario's camera model, the camera alone as the arm). The scenario gives the target, the features, the
     /// law and the robot model; the frame records' `qd_command` is the command the law
     /// computes for each frame.
-    #[arg(long, value_name = "DIR|video:FILE|camera:N")]
+    #[arg(long, value_name = "DIR|video:FILE|camera:N|gst:PIPELINE")]
     pub source: Option<String>,
     #[command(flatten)]
     pub rerun: RerunArgs,
@@ -195,7 +195,8 @@ pub fn run(args: RunArgs) -> Result<()> {
 /// A run on another source, and how its commands compare with those a recording holds.
 type SourceRun = (Result<Summary, kinesight_pipeline::PipelineError>, Option<CommandComparison>);
 
-/// The scenario's perception and law on frames from `source` (`DIR`, `video:FILE`, `camera:N`).
+/// The scenario's perception and law on frames from `source` (`DIR`, `video:FILE`,
+/// `camera:N`, `gst:PIPELINE`).
 fn run_on_source(
     source: &str,
     scenario: &sim_scenario::Scenario,
@@ -206,6 +207,8 @@ fn run_on_source(
     let context = || format!("setting up {origin} on {source}");
     let reader = if let Some(file) = source.strip_prefix("video:") {
         kinesight_vision::VideoReader::open_file(file)?
+    } else if let Some(pipeline) = source.strip_prefix("gst:") {
+        kinesight_vision::VideoReader::open_gstreamer(pipeline)?
     } else if let Some(index) = source.strip_prefix("camera:") {
         let index: u32 =
             index.parse().with_context(|| format!("camera:{index}: not a device number"))?;

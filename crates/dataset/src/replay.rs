@@ -465,6 +465,7 @@ impl Replayer {
         let stem = match reader.source() {
             VideoSource::File(path) => path.to_string_lossy().into_owned(),
             VideoSource::Device(index) => format!("/dev/video{index}"),
+            VideoSource::GStreamer(_) => "gstreamer".to_string(),
         };
         let announced = reader.frame_count();
         let total = match (options.max_frames, announced) {

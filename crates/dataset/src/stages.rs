@@ -229,7 +229,9 @@ impl FrameSource for VideoFrameSource {
         self.frame.index = index;
         self.frame.time = match self.reader.source() {
             kinesight_vision::VideoSource::File(_) => time,
-            kinesight_vision::VideoSource::Device(_) => arm.time,
+            // a live source: the loop's clock
+            kinesight_vision::VideoSource::Device(_)
+            | kinesight_vision::VideoSource::GStreamer(_) => arm.time,
         };
         Ok(Some(&self.frame))
     }

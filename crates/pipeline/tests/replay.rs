@@ -196,3 +196,48 @@ fn a_video_file_runs_through_the_loop() {
     // frame k at k frame periods of the loop (25 Hz)
     assert!((report.frames[11].time - 11.0 / 25.0).abs() < 1e-6, "{}", report.frames[11].time);
 }
+
+/// A live source through OpenCV's GStreamer backend, without hardware: `videotestsrc is-live`
+/// delivers 40 frames at 25 Hz (a test pattern, no tag: every frame is lost and, with
+/// `on_fault = wait`, held), run in real time on the camera alone. The run ends with the
+/// source, frames arrive at the camera's pace, and every frame is either servoed or counted as
+/// dropped.
+#[test]
+fn a_live_gstreamer_source_runs_in_real_time() {
+    use kinesight_dataset::VideoFrameSource;
+    use kinesight_pipeline::Mode;
+    use kinesight_pipeline::scenario::build_on_source;
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../calib/scenarios/ibvs-apriltag.toml"),
+    )
+    .unwrap()
+    .replace("feature_error_px = 0.05", "feature_error_px = 0.05\non_fault = \"wait\"");
+    let s = Scenario::from_toml_str(&text, "live").unwrap();
+    let camera = kinesight_camera::Camera::load(&s.spec.camera.file).unwrap();
+    let (w, h) = (camera.width, camera.height);
+    let pipeline = format!(
+        "videotestsrc is-live=true num-buffers=40 ! video/x-raw,width={w},height={h},\
+         framerate=25/1 ! videoconvert ! video/x-raw,format=GRAY8 ! appsink"
+    );
+    let reader = kinesight_vision::VideoReader::open_gstreamer(&pipeline)
+        .unwrap_or_else(|e| panic!("{e} (cargo xtask install installs GStreamer's base plugins)"));
+    let live = VideoFrameSource::new(reader, w as usize, h as usize);
+    let l = build_on_source(&s.spec, &s.origin, "live".into(), live, camera, None).unwrap();
+    let config = PipelineConfig { mode: Mode::RealTime, ..PipelineConfig::default() };
+    let summary = run(l.into_stages(), &config, Vec::new()).unwrap();
+    let r = &summary.report;
+    assert_eq!(r.stop, StopReason::EndOfSource, "{:?}", r.stop);
+    assert!(r.frames.iter().all(|f| f.held.is_some()), "no tag in a test pattern");
+    assert!(
+        r.iterations + summary.dropped.frames as usize <= 40,
+        "{} + {:?}",
+        r.iterations,
+        summary.dropped
+    );
+    assert!(r.iterations >= 20, "{} frames servoed of 40", r.iterations);
+    // 40 frames of a live 25 Hz source take 1.6 s
+    assert!(summary.wall_time > 1.4, "{} s", summary.wall_time);
+
+    let bad = kinesight_vision::VideoReader::open_gstreamer("no-such-element ! appsink");
+    assert!(bad.is_err_and(|e| e.to_string().contains("GStreamer")));
+}

@@ -27,6 +27,8 @@ pub enum VideoSource {
     File(PathBuf),
     /// A camera device by index (`/dev/video<N>` on Linux).
     Device(u32),
+    /// A GStreamer pipeline ending in `appsink` (a network or industrial camera, a test source).
+    GStreamer(String),
 }
 
 impl std::fmt::Display for VideoSource {
@@ -34,6 +36,7 @@ impl std::fmt::Display for VideoSource {
         match self {
             VideoSource::File(path) => write!(f, "video file {}", path.display()),
             VideoSource::Device(index) => write!(f, "camera device {index} (/dev/video{index})"),
+            VideoSource::GStreamer(pipeline) => write!(f, "GStreamer pipeline `{pipeline}`"),
         }
     }
 }
@@ -98,6 +101,19 @@ impl VideoReader {
         Self::opened(capture, source, &reason)
     }
 
+    /// Opens a GStreamer pipeline through OpenCV's GStreamer backend (Debian's OpenCV has it);
+    /// it must end in `appsink`, e.g. `videotestsrc is-live=true ! video/x-raw,width=640,
+    /// height=480,framerate=25/1 ! videoconvert ! appsink`. Refused with a clear error when
+    /// GStreamer cannot play it (a missing plugin, a malformed pipeline).
+    pub fn open_gstreamer(pipeline: &str) -> Result<Self, CvError> {
+        let source = VideoSource::GStreamer(pipeline.to_string());
+        let capture = videoio::VideoCapture::from_file(pipeline, videoio::CAP_GSTREAMER)
+            .call("VideoCapture::VideoCapture")?;
+        let reason = "GStreamer could not play it (a malformed pipeline, a missing plugin, or no \
+                      appsink at its end?)";
+        Self::opened(capture, source, reason)
+    }
+
     fn opened(
         capture: videoio::VideoCapture,
         source: VideoSource,
@@ -148,7 +164,7 @@ impl VideoReader {
         }
         let position_ms = match &self.source {
             VideoSource::File(_) => self.capture.get(videoio::CAP_PROP_POS_MSEC).ok(),
-            VideoSource::Device(_) => None,
+            VideoSource::Device(_) | VideoSource::GStreamer(_) => None,
         };
         let index = self.read;
         self.read += 1;

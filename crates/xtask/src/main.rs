@@ -25,7 +25,15 @@ use std::time::Instant;
 /// clang and libclang for kinesight-vision's `opencv` feature (its bindings are generated with
 /// libclang at build time). A C compiler and the Rust toolchain are assumed (cargo itself runs
 /// this).
-const APT_PACKAGES: &[&str] = &["libopenblas-dev", "libopencv-dev", "clang", "libclang-dev"];
+const APT_PACKAGES: &[&str] = &[
+    "libopenblas-dev",
+    "libopencv-dev",
+    "clang",
+    "libclang-dev",
+    // GStreamer's base plugins (videotestsrc, appsink, videoconvert): the live-camera path of
+    // the loop is tested through OpenCV's GStreamer backend without hardware
+    "gstreamer1.0-plugins-base",
+];
 
 /// The rerun viewer/CLI version: the one kinesight-viz's SDK (`rerun = "=0.36.3"`) speaks (keep
 /// in step with `kinesight_viz::RERUN_VERSION`).
