@@ -3,7 +3,7 @@
 //! [`Stages`] holds one stage of each kind (the traits of `kinesight-stage`): a frame source,
 //! perception, a law, an arm, and the [`Supervisor`]. [`ClosedLoop`] runs them one after the
 //! other on the caller's thread, which is deterministic: the same stages give the same records;
-//! [`crate::run`] runs the same stages on threads.
+//! [`run`](crate::run()) runs the same stages on threads.
 
 use kinesight_camera::Camera;
 use kinesight_robot::Robot as Model;
@@ -76,7 +76,7 @@ impl ScenarioReport {
     }
 }
 
-/// One stage of each kind, for [`ClosedLoop`] or the threads of [`crate::run`].
+/// One stage of each kind, for [`ClosedLoop`] or the threads of [`run`](crate::run()).
 #[derive(Debug)]
 pub struct Stages<S, P, L, A> {
     /// The scenario's name.

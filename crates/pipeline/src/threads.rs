@@ -1,4 +1,4 @@
-//! The stage threads of [`run`](crate::run): the arm (lock step, or real time against the wall
+//! The stage threads of [`run`](crate::run()): the arm (lock step, or real time against the wall
 //! clock), the source, perception, and the law with the supervisor, and the channels between
 //! them (blocking in lock step, latest-wins in real time).
 
