@@ -32,7 +32,8 @@ pub struct RunInfo {
 /// Wall-clock time spent in each stage for one frame (seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct StageLatency {
-    /// Rendering.
+    /// The source stage: rendering (simulated camera), reading and decoding (a recording, a
+    /// video, a camera).
     pub render: f64,
     /// Detection and pose.
     pub perceive: f64,
@@ -122,7 +123,7 @@ pub struct Summary {
 /// Latency percentiles of each stage (seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct LatencySummary {
-    /// Rendering.
+    /// The source stage (rendering, or reading a recording, a video, a camera).
     pub render: Percentiles,
     /// Detection and pose.
     pub perceive: Percentiles,
