@@ -298,13 +298,8 @@ pub(crate) fn law_stage<L: Law>(
                 }
                 // the source ended (a recording's last frame): a normal end
                 let stop = StopReason::EndOfSource;
-                let e = Event {
-                    time: frames.last().map_or(0.0, |(r, _): &(FrameRecord, _)| r.time),
-                    frame: frames.last().map(|(r, _)| r.iteration),
-                    kind: EventKind::EndOfSource,
-                    message: stop.to_string(),
-                };
-                log(LogMsg::Event(e), &mut log_drops);
+                let (kind, message) = stop_event(&stop);
+                log(LogMsg::Event(event_after(&frames, kind, message)), &mut log_drops);
                 break Some(stop);
             }
         };
@@ -366,25 +361,7 @@ pub(crate) fn law_stage<L: Law>(
             log(LogMsg::Event(e), &mut log_drops);
         }
         if let Some(stop) = decision.stop {
-            let (kind, message) = match &stop {
-                StopReason::Converged => (EventKind::Converged, "converged".to_string()),
-                StopReason::MaxIterations => {
-                    (EventKind::MaxIterations, "iteration limit reached".to_string())
-                }
-                StopReason::FeaturesLost { reason: reason @ LostReason::StaleFrame { .. } } => {
-                    (EventKind::Stale, format!("{reason}: the arm was stopped"))
-                }
-                StopReason::FeaturesLost { reason } => {
-                    (EventKind::FeaturesLost, format!("{reason}: the arm was stopped"))
-                }
-                StopReason::SingularLaw { .. } => {
-                    (EventKind::SingularLaw, format!("{stop}: the arm was stopped"))
-                }
-                StopReason::JointLimit { .. } => {
-                    (EventKind::JointLimit, format!("{stop}: the arm was stopped"))
-                }
-                StopReason::EndOfSource => (EventKind::EndOfSource, stop.to_string()),
-            };
+            let (kind, message) = stop_event(&stop);
             let e = Event {
                 time: decision.record.time,
                 frame: Some(decision.record.iteration),
@@ -396,13 +373,33 @@ pub(crate) fn law_stage<L: Law>(
         }
     };
     if stop.is_none() && shutdown.load(Ordering::SeqCst) {
-        let e = Event {
-            time: frames.last().map_or(0.0, |(r, _)| r.time),
-            frame: frames.last().map(|(r, _)| r.iteration),
-            kind: EventKind::Interrupted,
-            message: "interrupted: the arm was stopped".into(),
-        };
-        log(LogMsg::Event(e), &mut log_drops);
+        let message = "interrupted: the arm was stopped".to_string();
+        log(LogMsg::Event(event_after(&frames, EventKind::Interrupted, message)), &mut log_drops);
     }
     Ok((frames, stop, cmd_tx.dropped(), log_drops))
+}
+
+/// The event that says why the run stopped.
+fn stop_event(stop: &StopReason) -> (EventKind, String) {
+    let stopped = |kind| (kind, format!("{stop}: the arm was stopped"));
+    match stop {
+        StopReason::Converged => (EventKind::Converged, stop.to_string()),
+        StopReason::MaxIterations => (EventKind::MaxIterations, stop.to_string()),
+        StopReason::FeaturesLost { reason } => {
+            let kind = match reason {
+                LostReason::StaleFrame { .. } => EventKind::Stale,
+                _ => EventKind::FeaturesLost,
+            };
+            (kind, format!("{reason}: the arm was stopped"))
+        }
+        StopReason::SingularLaw { .. } => stopped(EventKind::SingularLaw),
+        StopReason::JointLimit { .. } => stopped(EventKind::JointLimit),
+        StopReason::EndOfSource => (EventKind::EndOfSource, stop.to_string()),
+    }
+}
+
+/// An event after the last frame decided (at the start when there is none).
+fn event_after(frames: &[(FrameRecord, StageLatency)], kind: EventKind, message: String) -> Event {
+    let last = frames.last().map(|(r, _)| r);
+    Event { time: last.map_or(0.0, |r| r.time), frame: last.map(|r| r.iteration), kind, message }
 }

@@ -98,8 +98,7 @@ impl TargetPerception {
         })
     }
 
-    /// Measures one image.
-    pub fn measure_image(&mut self, image: &GrayImage) -> Result<Measurement, StageError> {
+    fn measure_target(&mut self, image: &GrayImage) -> Result<Measurement, StageError> {
         match self.target {
             PerceptionTarget::Tag { id, size, .. } => {
                 let Some(detector) = self.detector.as_mut() else {
@@ -161,7 +160,7 @@ impl TargetPerception {
 
 impl Perception for TargetPerception {
     fn measure(&mut self, image: &GrayImage) -> Result<Measurement, StageError> {
-        self.measure_image(image)
+        self.measure_target(image)
     }
 }
 
