@@ -34,11 +34,6 @@ impl DatasetSource {
     pub fn dataset(&self) -> &Dataset {
         &self.dataset
     }
-
-    /// Frames given so far.
-    pub fn frames_given(&self) -> usize {
-        self.next
-    }
 }
 
 impl FrameSource for DatasetSource {
